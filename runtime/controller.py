@@ -1,0 +1,212 @@
+"""The controller seam: the one place that knows about motion hardware.
+
+The daemon sends each module a whole multi-segment path in one transaction
+(the low-level controller buffers it, paper §7), asks where modules are, and
+learns which motions have finished. :class:`Controller` is that vocabulary;
+drivers implement it. :class:`SimulatedController` is the kinematic simulator
+of paper §7: for each moving module it keeps the path, the profile and the
+start time read from the injected clock, and answers every question from the
+closed-form equations of motion in :mod:`tether.model.kinematics` (no
+integration, no thread: its state changes only when it is called).
+
+Every motion ends exactly once: either it finishes (reported with its
+kinematic finish time, not the time somebody happened to poll) or it is
+stopped (reported with the stop time and ``stopped=True``). A module whose
+motion has finished is at rest and may be sent a new path before the
+completion has been polled; the completion is not lost.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+from tether.model.errors import TetherError
+from tether.model.kinematics import KinematicsError, Motion, Point, Profile
+from tether.runtime.clock import Clock
+
+
+class ControllerError(TetherError):
+    """The controller refused a command; nothing was sent to any module."""
+
+
+class UnknownModuleError(ControllerError, KeyError):
+    """No module has that id."""
+
+    def __str__(self) -> str:  # KeyError would show the repr of the message
+        return str(self.args[0])
+
+
+class ModuleMovingError(ControllerError):
+    """The module is still executing a path; stop it or wait for completion."""
+
+
+class BadPathError(ControllerError, ValueError):
+    """The path is empty, malformed, or does not start where the module is."""
+
+
+@dataclass(frozen=True, slots=True)
+class Completion:
+    """A motion that ended: where the module came to rest, and when.
+
+    ``t`` is the kinematic finish time (or the stop time when ``stopped``),
+    on the controller's clock.
+    """
+
+    module_id: str
+    at: Point
+    t: float
+    stopped: bool = False
+
+
+class Controller(Protocol):
+    """What the daemon may ask of motion hardware, and nothing more."""
+
+    def execute(self, module_id: str, path_points: Sequence[Sequence[float]], profile: Profile) -> None:
+        """Start a buffered path at the module's current position, now."""
+        ...
+
+    def positions(self) -> dict[str, Point]:
+        """Every module's position now."""
+        ...
+
+    def position(self, module_id: str) -> Point:
+        """One module's position now."""
+        ...
+
+    def moving(self, module_id: str) -> bool:
+        """True while the module is executing a path."""
+        ...
+
+    def poll_completed(self) -> list[Completion]:
+        """Motions that ended since the last poll, in the order they ended."""
+        ...
+
+    def stop(self, module_id: str | None = None) -> None:
+        """Stop one module (or all) at once, where it is now."""
+        ...
+
+
+def _point(value: object, what: str) -> Point:
+    """A finite (x, y) as floats, or BadPathError."""
+    try:
+        x, y = value  # type: ignore[misc]
+        if isinstance(x, bool) or isinstance(y, bool):
+            raise TypeError
+        point = (float(x), float(y))
+    except (TypeError, ValueError):
+        raise BadPathError(f"{what} must be two numbers, got {value!r}") from None
+    if not (math.isfinite(point[0]) and math.isfinite(point[1])):
+        raise BadPathError(f"{what} must be finite, got {value!r}")
+    return point
+
+
+class SimulatedController:
+    """The kinematic simulator (paper §7) behind the Controller interface.
+
+    ``start_tolerance`` (mm) is how far a path's first point may be from the
+    module's position and still count as starting there: positions after a
+    stop are interpolated, so exact float equality would be too brittle.
+    """
+
+    def __init__(self, initial_positions: Mapping[str, Sequence[float]], clock: Clock,
+                 start_tolerance: float = 1e-6) -> None:
+        self._clock = clock
+        self._tolerance = start_tolerance
+        self._rest: dict[str, Point] = {
+            str(m): _point(p, f"initial position of {m!r}") for m, p in initial_positions.items()
+        }
+        self._motions: dict[str, Motion] = {}
+        self._ended: list[Completion] = []
+
+    # -- bookkeeping -------------------------------------------------------------
+
+    def _known(self, module_id: str) -> None:
+        if module_id not in self._rest:
+            raise UnknownModuleError(f"unknown module {module_id!r}")
+
+    def _settle(self) -> float:
+        """Retire motions that have finished by now; returns now."""
+        now = self._clock.now()
+        finished = [m for m, motion in self._motions.items() if motion.done(now)]
+        for module_id in sorted(finished, key=lambda m: (self._motions[m].finish_time, m)):
+            self._end(module_id, self._motions[module_id].finish_time, stopped=False)
+        return now
+
+    def _end(self, module_id: str, t: float, stopped: bool) -> None:
+        at = self._motions.pop(module_id).position(t)
+        self._rest[module_id] = at
+        self._ended.append(Completion(module_id, at, t, stopped))
+
+    # -- Controller --------------------------------------------------------------
+
+    def execute(self, module_id: str, path_points: Sequence[Sequence[float]], profile: Profile) -> None:
+        """Start the path now; refuses unknown or moving modules and bad paths."""
+        self._known(module_id)
+        now = self._settle()
+        if module_id in self._motions:
+            raise ModuleMovingError(f"module {module_id!r} is moving until t={self._motions[module_id].finish_time:g}")
+        if not isinstance(profile, Profile):
+            raise ControllerError(f"profile must be a Profile, got {profile!r}")
+        points = self._path(module_id, path_points)
+        try:
+            self._motions[module_id] = Motion(points, now, profile)
+        except KinematicsError as error:  # translate at the seam
+            raise BadPathError(str(error)) from error
+
+    def _path(self, module_id: str, path_points: Sequence[Sequence[float]]) -> tuple[Point, ...]:
+        if isinstance(path_points, (str, bytes)) or len(path_points) == 0:
+            raise BadPathError(f"path for {module_id!r} is empty")
+        points = tuple(_point(p, f"path point {i}") for i, p in enumerate(path_points))
+        here = self._rest[module_id]
+        if math.dist(points[0], here) > self._tolerance:
+            raise BadPathError(f"path for {module_id!r} starts at {points[0]}, but the module is at {here}")
+        return points
+
+    def positions(self) -> dict[str, Point]:
+        now = self._settle()
+        return {m: self._position(m, now) for m in self._rest}
+
+    def position(self, module_id: str) -> Point:
+        self._known(module_id)
+        return self._position(module_id, self._settle())
+
+    def _position(self, module_id: str, now: float) -> Point:
+        motion = self._motions.get(module_id)
+        return self._rest[module_id] if motion is None else motion.position(now)
+
+    def moving(self, module_id: str) -> bool:
+        self._known(module_id)
+        self._settle()
+        return module_id in self._motions
+
+    def poll_completed(self) -> list[Completion]:
+        self._settle()
+        ended, self._ended = self._ended, []
+        return ended
+
+    def stop(self, module_id: str | None = None) -> None:
+        """Freeze moving modules where the kinematics puts them now.
+
+        Motions that had already finished are reported as finished, not stopped.
+        """
+        if module_id is not None:
+            self._known(module_id)
+        now = self._settle()
+        targets = sorted(self._motions) if module_id is None else [module_id]
+        for m in targets:
+            if m in self._motions:
+                self._end(m, now, stopped=True)
+
+    # -- beyond the Protocol: what the display and the daemon may inspect --------
+
+    def motion(self, module_id: str) -> Motion | None:
+        """The path a module is executing, or None when it is at rest."""
+        self._known(module_id)
+        self._settle()
+        return self._motions.get(module_id)
+
+    def module_ids(self) -> tuple[str, ...]:
+        return tuple(self._rest)

@@ -1,0 +1,193 @@
+"""The world as one planning module sees it: obstacles in its virtual frame (§4.1-4.2).
+
+A :class:`View` is built for one planning module from the other modules and
+where each of them is taken to be: standing at a point (:class:`Stand`:
+its current position, or its destination) or sweeping a path
+(:class:`Sweep`: the rest of its path). The scheduler maps its perspectives
+STATIC / IN_PROGRESS / COMMITTED onto these placements (§3.2); the view
+neither knows nor cares which perspective it is.
+
+Coordinates at this interface are world coordinates of the point of
+interest, as everywhere else in tether. Inside, everything is the footprint
+centre in the planning module's virtual frame, where the free space is the
+hypograph of the obstacle contour.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+from tether.model.contour import (EPS, Contour, Piece, envelope, flat_envelope, from_pieces,
+                                  merge, notch, sweep_pieces)
+from tether.model.frames import Frame
+from tether.model.world import Edge, Module, Point, Workspace
+
+Box = tuple[float, float, float, float]
+
+
+@dataclass(frozen=True, slots=True)
+class Stand:
+    """The obstacle stands with its point of interest at ``at``."""
+
+    at: Point
+
+
+@dataclass(frozen=True, slots=True)
+class Sweep:
+    """The obstacle sweeps ``path`` (its current position first)."""
+
+    path: tuple[Point, ...]
+
+
+Placement = Stand | Sweep
+
+
+@dataclass(frozen=True, slots=True)
+class Obstacle:
+    module: Module
+    placement: Placement
+
+
+@dataclass(frozen=True, slots=True)
+class View:
+    """The planning module's C-space: reachable box, contour, and each obstacle's part."""
+
+    workspace: Workspace
+    module: Module
+    frame: Frame
+    hw: float        # half extents used for collisions (clearance included)
+    hh: float
+    xmin: float      # reachable centre box in the virtual frame (footprint inside)
+    xmax: float
+    ymin: float
+    ymax: float
+    contour: Contour
+    parts: tuple[tuple[str, tuple[tuple[Piece, ...], ...]], ...]  # per obstacle: pieces per sweep segment
+
+    # --- coordinates --------------------------------------------------------
+
+    def centre(self, p: Point) -> Point:
+        """World point of interest -> virtual footprint centre."""
+        m = self.module
+        return self.frame.to_virtual((p[0] - m.tool[0], p[1] - m.tool[1]))
+
+    def point_of_interest(self, c: Point) -> Point:
+        """Virtual footprint centre -> world point of interest."""
+        x, y = self.frame.to_world(c)
+        return (x + self.module.tool[0], y + self.module.tool[1])
+
+    def reachable(self, c: Point) -> bool:
+        """The footprint at virtual centre c lies inside the workspace."""
+        return (self.xmin - EPS <= c[0] <= self.xmax + EPS) and (self.ymin - EPS <= c[1] <= self.ymax + EPS)
+
+    # --- queries in world coordinates ---------------------------------------
+
+    def point_free(self, p: Point) -> bool:
+        c = self.centre(p)
+        return self.reachable(c) and c[1] <= self.contour.value_at(_clamp(c[0], self)) + EPS
+
+    def path_free(self, points: Sequence[Point]) -> bool:
+        cs = [self.centre(p) for p in points]
+        return all(self.reachable(c) for c in cs) and self.contour.path_free(cs)
+
+    def hits(self, points: Sequence[Point]) -> tuple[str, ...]:
+        """The obstacle modules the path would hit (each tested on its own)."""
+        cs = [self.centre(p) for p in points]
+        return tuple(mid for mid, _ in self.parts if not self.part(mid).path_free(cs))
+
+    def part(self, module_id: str) -> Contour:
+        """One obstacle's own contour (the ceiling elsewhere)."""
+        for mid, segments in self.parts:
+            if mid == module_id:
+                ceiling = self.ymax
+                lo, hi = self.contour.lo, self.contour.hi
+                return envelope([from_pieces(lo, hi, ceiling, seg, mid) for seg in segments])
+        raise KeyError(module_id)
+
+    def splitters(self, x0: float, x1: float) -> tuple[str, ...]:
+        """Obstacles whose contour dips below the lowest reachable centre between x0 and x1 (virtual)."""
+        lo, hi = min(x0, x1), max(x0, x1)
+        return tuple(mid for mid, _ in self.parts
+                     if self.part(mid).minimum(lo, hi) < self.ymin - EPS)
+
+
+def _clamp(x: float, view: View) -> float:
+    return min(max(x, view.contour.lo), view.contour.hi)
+
+
+def virtual_box(frame: Frame, workspace: Workspace, module: Module, at: Point) -> Box:
+    """The obstacle's shadow at ``at`` in ``frame``, as (a, b, c, d).
+
+    Built unclipped (footprint grown by the clearance, the cable side pushed
+    to its edge) so that it moves linearly with the module; clipping to the
+    workspace would change nothing any module inside could touch.
+    """
+    return _boxer(frame, workspace, module)(at)
+
+
+def _boxer(frame: Frame, workspace: Workspace, module: Module):
+    """A fast at -> virtual box function for one obstacle in one frame."""
+    cl = workspace.clearance
+    hx, hy = frame.size_to_virtual(module.size)
+    hx, hy = hx / 2.0 + cl, hy / 2.0 + cl
+    tx, ty = module.tool
+    a, b, c, d, tu, tv = frame.a, frame.b, frame.c, frame.d, frame.tu, frame.tv
+    edge = frame.edge_to_virtual(module.cable)
+    width, height = frame.width, frame.height
+
+    def box(at: Point) -> Box:
+        x, y = at[0] - tx, at[1] - ty
+        u, v = a * x + b * y + tu, c * x + d * y + tv
+        x0, x1, y0, y1 = u - hx, u + hx, v - hy, v + hy
+        if edge is Edge.SOUTH:
+            return (x0, x1, min(y0, 0.0), y1)
+        if edge is Edge.NORTH:
+            return (x0, x1, y0, max(y1, height))
+        if edge is Edge.WEST:
+            return (min(x0, 0.0), x1, y0, y1)
+        return (x0, max(x1, width), y0, y1)
+    return box
+
+
+def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle]) -> View:
+    """Build the planning module's view of the world; O(n log n) in the obstacles."""
+    frame = Frame.of(module.cable, workspace)
+    w, h = frame.size_to_virtual(module.size)
+    cl = workspace.clearance
+    hw, hh = w / 2.0 + cl, h / 2.0 + cl
+    xmin, xmax = w / 2.0, frame.width - w / 2.0
+    ymin, ymax = h / 2.0, frame.height - h / 2.0
+    lo, hi = 0.0, frame.width
+    notches: list[tuple[float, float, float, str]] = []
+    sloped: list[Contour] = []
+    parts: list[tuple[str, tuple[tuple[Piece, ...], ...]]] = []
+    for ob in obstacles:
+        m = ob.module
+        if m.id == module.id:
+            continue
+        box = _boxer(frame, workspace, m)
+        if isinstance(ob.placement, Stand):
+            a, b, v = notch(box(ob.placement.at), hw, hh)
+            notches.append((a, b, v, m.id))
+            parts.append((m.id, (((a, b, v, v),),)))
+            continue
+        boxes = [box(p) for p in ob.placement.path]
+        segments = []
+        for b0, b1 in zip(boxes, boxes[1:]):
+            pieces = sweep_pieces(b0, b1, hw, hh)
+            segments.append(tuple(pieces))
+            if len(pieces) == 1:
+                a, b, v, _ = pieces[0]
+                notches.append((a, b, v, m.id))
+            else:
+                sloped.append(from_pieces(lo, hi, ymax, pieces, m.id))
+        if len(boxes) == 1:
+            a, b, v = notch(boxes[0], hw, hh)
+            notches.append((a, b, v, m.id))
+            segments.append(((a, b, v, v),))
+        parts.append((m.id, tuple(segments)))
+    contour = flat_envelope(lo, hi, ymax, notches)
+    if sloped:
+        contour = merge(contour, envelope(sloped))
+    return View(workspace, module, frame, hw, hh, xmin, xmax, ymin, ymax, contour, tuple(parts))

@@ -1,0 +1,110 @@
+"""Paths of at most three segments under the obstacle contour (paper §5).
+
+Theory of operation. In the planning module's virtual frame the free space
+is the hypograph of the contour f, so moving *down* (retracting along the
+own cable) from a free point never collides. Hence, unless some obstacle
+splits the workspace (f drops below the lowest reachable centre between
+start and goal), the path "retract to height y*, move across, extend" is
+free for y* = min(y_start, y_goal, min f on [x_start, x_goal]): the highest
+such height, so the shortest of that family. Cheaper candidates are tried
+too: the straight line, and the two L-shaped paths (across then along the
+cable, or along the cable then across). Every candidate is *reasonable*
+(monotone in the virtual x, §4.2.3). They are ranked by the minimum time
+the kinematic profile gives them, every via point a full stop — which
+refines the paper's "fewer segments unless much longer".
+
+Completeness: if any straight, L-shaped or retract-across-extend path is
+free, a path is returned (the first two are tested exactly; any free
+retract height is at most y*, and y* is then free too).
+
+The result is a value: a :class:`Plan` with a path, or with no path and a
+reason; expected outcomes never raise.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import Enum
+
+from tether.model.contour import EPS
+from tether.model.geometry import View
+from tether.model.kinematics import Profile, path_time
+from tether.model.world import Point
+
+
+class PlanStatus(str, Enum):
+    FOUND = "found"
+    OUTSIDE = "destination outside the workspace"
+    OCCUPIED = "destination occupied"
+    START_BLOCKED = "start position in collision"
+    SPLIT = "workspace split"
+    STRAIGHT_BLOCKED = "straight line blocked"
+
+
+@dataclass(frozen=True, slots=True)
+class Plan:
+    """A path (world points of interest, start first) or the reason there is none."""
+
+    status: PlanStatus
+    path: tuple[Point, ...] | None = None
+    time: float = 0.0                 # minimum time of the path under the profile
+    blockers: tuple[str, ...] = ()    # obstacle modules responsible when there is no path
+    shape: str = ""                   # "straight", "L", "retract" (or "none")
+
+    @property
+    def found(self) -> bool:
+        return self.path is not None
+
+    @property
+    def reason(self) -> str | None:
+        if self.path is not None:
+            return None
+        if self.blockers:
+            return f"{self.status.value} by {', '.join(self.blockers)}"
+        return self.status.value
+
+
+def plan(view: View, start: Point, goal: Point, profile: Profile, *, straight_line: bool = False) -> Plan:
+    """Plan the planning module's move from ``start`` to ``goal`` (world points of interest)."""
+    c = view.contour
+    s, g = view.centre(start), view.centre(goal)
+    if not view.reachable(g):
+        return Plan(PlanStatus.OUTSIDE, shape="none")
+    if g[1] > c.value_at(g[0]) + EPS:
+        return Plan(PlanStatus.OCCUPIED, blockers=view.hits([goal]), shape="none")
+    if not view.reachable(s) or s[1] > c.value_at(s[0]) + EPS:
+        return Plan(PlanStatus.START_BLOCKED, blockers=view.hits([start]), shape="none")
+    if s == g:
+        return Plan(PlanStatus.FOUND, (start,), 0.0, shape="straight")
+    if c.segment_free(s, g):
+        return _found(view, [s, g], profile, "straight")
+    if straight_line:
+        return Plan(PlanStatus.STRAIGHT_BLOCKED, blockers=view.hits([start, goal]), shape="none")
+    floor = c.minimum(s[0], g[0])
+    if floor < view.ymin - EPS:
+        return Plan(PlanStatus.SPLIT, blockers=view.splitters(s[0], g[0]), shape="none")
+    candidates = []
+    for via in ((g[0], s[1]), (s[0], g[1])):
+        if c.segment_free(s, via) and c.segment_free(via, g):
+            candidates.append(([s, via, g], "L"))
+    y = max(min(s[1], g[1], floor), view.ymin)
+    retract = _dedupe([s, (s[0], y), (g[0], y), g])
+    if len(retract) == 4:  # with fewer points it is one of the L-shapes above
+        candidates.append((retract, "retract"))
+    if not candidates:  # cannot happen when the contour is consistent; say so plainly
+        return Plan(PlanStatus.SPLIT, blockers=view.splitters(s[0], g[0]), shape="none")
+    best = min((_found(view, pts, profile, shape) for pts, shape in candidates), key=lambda p: p.time)
+    return best
+
+
+def _found(view: View, centres: list[Point], profile: Profile, shape: str) -> Plan:
+    path = tuple(view.point_of_interest(p) for p in centres)
+    return Plan(PlanStatus.FOUND, path, path_time(profile, path), shape=shape)
+
+
+def _dedupe(points: list[Point]) -> list[Point]:
+    out = [points[0]]
+    for p in points[1:]:
+        if p != out[-1]:
+            out.append(p)
+    return out

@@ -1,0 +1,177 @@
+"""The contour kernel against shapely, and its algebra (merge = pointwise min)."""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
+
+from tests.geometry_oracle import obstacle_region, overlap_area, shadow_poly, swept_region
+from tests.strategies import edges
+from tether.model.contour import Contour, envelope, envelope_incremental, flat_envelope, from_pieces, merge
+from tether.model.geometry import Obstacle, Stand, Sweep, view
+from tether.model.world import Module, Workspace
+
+# Small integer worlds: touching happens often by chance, which is the point.
+CLEAR = 1e-4   # an overlap of more than this area is a collision for sure
+
+
+@st.composite
+def small_module(draw, ws: Workspace, ident: str) -> Module:
+    w = draw(st.integers(10, 80))
+    h = draw(st.integers(10, 80))
+    tx = draw(st.integers(-w // 2, w // 2))
+    ty = draw(st.integers(-h // 2, h // 2))
+    cx = draw(st.integers(math.ceil(w / 2), int(ws.width - w / 2)))
+    cy = draw(st.integers(math.ceil(h / 2), int(ws.height - h / 2)))
+    return Module(ident, (float(w), float(h)), draw(edges), (float(cx + tx), float(cy + ty)), (float(tx), float(ty)))
+
+
+@st.composite
+def placed_point(draw, m: Module, ws: Workspace):
+    cx = draw(st.integers(math.ceil(m.size[0] / 2), int(ws.width - m.size[0] / 2)))
+    cy = draw(st.integers(math.ceil(m.size[1] / 2), int(ws.height - m.size[1] / 2)))
+    return (cx + m.tool[0], cy + m.tool[1])
+
+
+@st.composite
+def scene(draw, max_obstacles: int = 5):
+    ws = Workspace(float(draw(st.integers(200, 400))), float(draw(st.integers(200, 400))),
+                   float(draw(st.sampled_from([0, 0, 1, 2]))))
+    planner = draw(small_module(ws, "p"))
+    obstacles = []
+    for i in range(draw(st.integers(0, max_obstacles))):
+        m = draw(small_module(ws, f"o{i}"))
+        if draw(st.booleans()):
+            obstacles.append(Obstacle(m, Stand(m.at)))
+        else:
+            n = draw(st.integers(1, 3))
+            path = [m.at] + [draw(placed_point(m, ws)) for _ in range(n)]
+            if draw(st.booleans()):  # rectilinear legs, as the planner makes them
+                path = [path[0]] + [(q[0], p[1]) if k % 2 == 0 else (p[0], q[1])
+                                    for k, (p, q) in enumerate(zip(path, path[1:]))]
+            obstacles.append(Obstacle(m, Sweep(tuple(path))))
+    return ws, planner, obstacles
+
+
+@settings(max_examples=400, deadline=None)
+@given(scene(), st.data())
+def test_point_free_agrees_with_shapely(sc, data):
+    ws, p, obstacles = sc
+    v = view(ws, p, obstacles)
+    regions = [obstacle_region(ob, ws) for ob in obstacles]
+    for _ in range(5):
+        q = data.draw(placed_point(p, ws))
+        area = overlap_area(shadow_poly(p, ws, q), regions)
+        free = v.point_free(q)
+        if area > CLEAR:
+            assert not free, (q, area)
+        elif area == 0.0:
+            assert free, q
+
+
+@settings(max_examples=300, deadline=None)
+@given(scene(), st.data())
+def test_segment_free_agrees_with_shapely(sc, data):
+    ws, p, obstacles = sc
+    v = view(ws, p, obstacles)
+    regions = [obstacle_region(ob, ws) for ob in obstacles]
+    for _ in range(4):
+        a = data.draw(placed_point(p, ws))
+        b = data.draw(st.one_of(placed_point(p, ws),
+                                placed_point(p, ws).map(lambda q: (q[0], a[1])),
+                                placed_point(p, ws).map(lambda q: (a[0], q[1]))))
+        area = overlap_area(swept_region(p, ws, a, b), regions)
+        free = v.path_free([a, b])
+        if area > CLEAR:
+            assert not free
+        elif area == 0.0:
+            assert free
+
+
+@settings(max_examples=300, deadline=None)
+@given(scene(), st.data())
+def test_hits_names_exactly_the_obstacles_touched(sc, data):
+    ws, p, obstacles = sc
+    v = view(ws, p, obstacles)
+    a = data.draw(placed_point(p, ws))
+    b = data.draw(placed_point(p, ws))
+    swept = swept_region(p, ws, a, b)
+    hit = set(v.hits([a, b]))
+    for ob in obstacles:
+        area = swept.intersection(obstacle_region(ob, ws)).area
+        if area > CLEAR:
+            assert ob.module.id in hit
+        elif area == 0.0:
+            assert ob.module.id not in hit
+
+
+@settings(max_examples=300, deadline=None)
+@given(scene(), st.data())
+def test_retraction_from_a_free_point_is_free(sc, data):
+    ws, p, obstacles = sc
+    v = view(ws, p, obstacles)
+    q = data.draw(placed_point(p, ws))
+    assume(v.point_free(q))
+    x, y = v.centre(q)
+    lower = data.draw(st.floats(v.ymin, y))
+    assert v.contour.segment_free((x, y), (x, lower))
+    assert v.contour.value_at(x) >= lower
+
+
+@st.composite
+def contours(draw, lo=0.0, hi=100.0, ceiling=80.0):
+    kind = draw(st.sampled_from(["flat", "pieces"]))
+    if kind == "flat":
+        notches = []
+        for i in range(draw(st.integers(0, 6))):
+            a = draw(st.integers(-10, 110))
+            b = draw(st.integers(a + 1, 120))
+            notches.append((float(a), float(b), float(draw(st.integers(-10, 90))), f"n{i}"))
+        return flat_envelope(lo, hi, ceiling, notches)
+    a = draw(st.integers(-20, 90))
+    xs = sorted(set(draw(st.lists(st.integers(a + 1, 130), min_size=1, max_size=3))))
+    pts = [a] + xs
+    ys = [float(draw(st.integers(-10, 90))) for _ in pts]
+    pieces = [(float(pts[k]), float(pts[k + 1]), ys[k], ys[k + 1]) for k in range(len(pts) - 1)]
+    return from_pieces(lo, hi, ceiling, pieces, "s")
+
+
+def sample_xs(*cs: Contour) -> list[float]:
+    xs = set()
+    for c in cs:
+        xs.update(c.xs)
+        xs.update((c.xs[i] + c.xs[i + 1]) / 2 for i in range(len(c.xs) - 1))
+    xs.update(float(x) / 4 for x in range(0, 401, 7))
+    return sorted(xs)
+
+
+def close(a: float, b: float) -> bool:
+    return abs(a - b) <= 1e-9 * (1 + abs(a) + abs(b))
+
+
+@settings(max_examples=400, deadline=None)
+@given(contours(), contours())
+def test_merge_is_pointwise_minimum_and_commutative(f, g):
+    m1, m2 = merge(f, g), merge(g, f)
+    for x in sample_xs(f, g, m1):
+        assert close(m1.value_at(x), min(f.value_at(x), g.value_at(x))), x
+        assert close(m1.value_at(x), m2.value_at(x)), x
+
+
+@settings(max_examples=200, deadline=None)
+@given(st.lists(contours(), min_size=1, max_size=7))
+def test_balanced_envelope_equals_incremental(cs):
+    a, b = envelope(cs), envelope_incremental(cs)
+    for x in sample_xs(*cs):
+        want = min(c.value_at(x) for c in cs)
+        assert close(a.value_at(x), want) and close(b.value_at(x), want), x
+
+
+def test_touching_notches_leave_a_free_needle():
+    c = flat_envelope(0, 100, 50, [(10, 40, 5, "a"), (40, 70, 5, "b")])
+    assert c.value_at(40) == 50          # the point between them touches both
+    assert c.value_at(39.999) == 5 and c.value_at(40.001) == 5
+    assert not c.segment_free((30, 20), (50, 20))
+    assert c.segment_free((40, 0), (40, 50))   # straight up the needle

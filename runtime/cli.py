@@ -18,6 +18,7 @@ from typing import TextIO
 from tether.model.errors import TetherError
 from tether.model.scenario import load_scenario
 from tether.runtime.plan import plan_answer
+from tether.runtime.schedule import schedule_answer
 
 Answer = Callable[[object], object]
 
@@ -38,7 +39,11 @@ def _answer_one(doc: object, answer: Callable) -> object:
     return answer(load_scenario(doc))
 
 
-def serve(text: str, answer: Callable, out: TextIO, err: TextIO) -> int:
+def _trace_lines(scenario) -> str:
+    return "\n".join(json.dumps(e) for e in schedule_answer(scenario))
+
+
+def serve(text: str, answer: Callable, out: TextIO, err: TextIO, raw: bool = False) -> int:
     lines = _documents(text)
     if lines is None:
         try:
@@ -51,7 +56,7 @@ def serve(text: str, answer: Callable, out: TextIO, err: TextIO) -> int:
         except TetherError as exc:
             err.write(f"tether: {exc}\n")
             return 2
-        out.write(json.dumps(result) + "\n")
+        out.write((result if raw else json.dumps(result)) + "\n")
         return 0
     status = 0
     dumps, loads = json.dumps, json.loads
@@ -78,6 +83,9 @@ def main(argv: list[str] | None = None) -> int:
     verbs = parser.add_subparsers(dest="verb", required=True)
     p = verbs.add_parser("plan", help="plan the first request of a scenario (moving modules sweep the rest of their path)")
     p.add_argument("scenario", nargs="?", default="-", help="scenario file or JSON lines ('-' or absent: standard input)")
+    p = verbs.add_parser("schedule", help="run a scenario's requests to completion on the simulator; print the trace")
+    p.add_argument("scenario", nargs="?", default="-", help="scenario file or JSON lines ('-' or absent: standard input)")
+    p.add_argument("--lines", action="store_true", help="one JSON event per line (for a single scenario) instead of an array")
     args = parser.parse_args(argv)
     try:
         text = _read(args.scenario)
@@ -86,6 +94,10 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     if args.verb == "plan":
         return serve(text, plan_answer, sys.stdout, sys.stderr)
+    if args.verb == "schedule":
+        if args.lines:
+            return serve(text, _trace_lines, sys.stdout, sys.stderr, raw=True)
+        return serve(text, schedule_answer, sys.stdout, sys.stderr)
     return 2  # argparse refuses unknown verbs before this
 
 

@@ -1,0 +1,120 @@
+"""Finding what to commit for a request: the three steps of §3.3.1.
+
+1. A path in the COMMITTED perspective: commit it and start it now.
+2. Else a path in the STATIC perspective: commit it; it starts later.
+3. Else, unless the request is non_disturbing, the displacement search: a
+   depth-first tree without backtracking whose nodes are (module,
+   destination) and whose children are the idle modules obstructing the
+   node's path. A child's destination is the nearest place that clears the
+   swept paths of all its ancestors, retracting along its own cable first.
+   Modules of finished subtrees stand at their new places, ancestors where
+   they are now. Post-order gives the moves. Only modules with no planned
+   move, not owned by another process, may be displaced (§3.3.1).
+
+The search only *finds* a :class:`~tether.model.scheduler.Commitment`; the
+action that commits it is :func:`tether.model.scheduler.commit_move`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tether.model.attributes import Attribute
+from tether.model.geometry import Placement, Stand, Sweep
+from tether.model.planner import PlanStatus
+from tether.model.planning import Geometry
+from tether.model.scheduler import Commitment, Entry, Perspective, State, placements
+from tether.model.world import Point
+
+
+@dataclass(frozen=True, slots=True)
+class Blocked:
+    """No commitment now, and why: the reason and the modules (or owner) in the way."""
+
+    reason: str
+    blockers: tuple[str, ...] = ()
+
+
+def find_commitment(state: State, geo: Geometry, rid: str, now: float) -> Commitment | Blocked:
+    e = state.requests[rid]
+    u = state.units[e.module]
+    if u.move is not None:
+        return Blocked(f"module {e.module} is busy with move {u.move}", (e.module,))
+    if u.owner is not None and u.owner != e.process:
+        return Blocked(f"module {e.module} is owned by {u.owner}", (f"owner {u.owner}",))
+    straight = e.has(Attribute.STRAIGHT_LINE)
+    first = geo.plan(e.module, u.at, e.to, placements(state, Perspective.COMMITTED, now, exclude=e.module), straight)
+    if first.found:
+        return Commitment(((e.module, first.path),), start_now=True, step=1)
+    if e.has(Attribute.IMMEDIATE):
+        return Blocked(f"immediate move cannot start now: {first.reason}", first.blockers)
+    static = placements(state, Perspective.STATIC, now)
+    second = geo.plan(e.module, u.at, e.to, _without(static, e.module), straight)
+    if second.found:
+        return Commitment(((e.module, second.path),), start_now=False, step=2)
+    if e.has(Attribute.NON_DISTURBING) or second.status is PlanStatus.OUTSIDE:
+        return Blocked(second.reason or "no path", second.blockers)
+    return _Cascade(state, geo, e, static).run(straight)
+
+
+def _without(pl: dict[str, Placement], mid: str) -> dict[str, Placement]:
+    return {k: v for k, v in pl.items() if k != mid}
+
+
+class _Cascade:
+    """One displacement search (§3.3.1 step 3); holds the tree while it grows."""
+
+    def __init__(self, state: State, geo: Geometry, entry: Entry, static: dict[str, Placement]) -> None:
+        self.state, self.geo, self.entry, self.static = state, geo, entry, static
+        self.tree: set[str] = {entry.module}
+        self.done: dict[str, Point] = {}
+        self.chain: list[tuple[str, tuple[Point, ...]]] = []
+
+    def run(self, straight: bool) -> Commitment | Blocked:
+        path = self.visit(self.entry.module, self.entry.to, [], straight)
+        if isinstance(path, Blocked):
+            return path
+        self.chain.append((self.entry.module, path))
+        return Commitment(tuple(self.chain), start_now=False, step=3)
+
+    def world(self, exclude: str) -> dict[str, Placement]:
+        """STATIC, with the modules of finished subtrees at their new places."""
+        return {k: (Stand(self.done[k]) if k in self.done else v) for k, v in self.static.items() if k != exclude}
+
+    def displaceable(self, mid: str) -> bool:
+        u = self.state.units[mid]
+        return (mid not in self.tree and u.move is None
+                and (u.owner is None or u.owner == self.entry.process))
+
+    def visit(self, mid: str, goal: Point, ancestors: list[tuple[str, Sweep]],
+              straight: bool) -> tuple[Point, ...] | Blocked:
+        geo, at = self.geo, self.state.units[mid].at
+        world = self.world(mid)
+        direct = geo.plan(mid, at, goal, world, straight)
+        if direct.found:
+            return direct.path
+        relaxed = {k: v for k, v in world.items() if not self.displaceable(k)}
+        around = geo.plan(mid, at, goal, relaxed, straight)
+        if not around.found:
+            return Blocked(f"{direct.reason}; no displacement helps: {around.reason}",
+                           around.blockers or direct.blockers)
+        clear = ancestors + [(mid, Sweep(around.path))]
+        for o in geo.hits(mid, around.path, world):
+            if not self.displaceable(o):
+                continue
+            self.tree.add(o)
+            dest = geo.displacement(o, self.state.units[o].at, self.world(o), clear)
+            if dest is None:
+                return Blocked(f"{direct.reason}; no place to displace {o} to", (o,))
+            sub = self.visit(o, dest, clear, False)
+            if isinstance(sub, Blocked):
+                return sub
+            self.chain.append((o, sub))
+            self.done[o] = dest
+        world = self.world(mid)
+        if geo.path_free(mid, around.path, world):
+            return around.path
+        again = geo.plan(mid, at, goal, world, straight)
+        if again.found:
+            return again.path
+        return Blocked(f"{direct.reason}; displacement did not clear it: {again.reason}", again.blockers)

@@ -1,0 +1,98 @@
+"""The scheduler's one window onto geometry (DESIGN.md §5).
+
+The scheduler never touches contours or grids. It describes where every
+other module is taken to be (a placement per module: standing somewhere, or
+sweeping a path) and asks four questions: plan a path, is this planned path
+free, which modules does this path hit, where should this module go to get
+out of the way. :class:`ContourGeometry` answers them with the obstacle
+contours of §4 (the runtime's implementation); the conformance tests answer
+them with a grid geometry that mirrors the TLA+ specification.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Protocol
+
+from tether.model.contour import EPS
+from tether.model.geometry import Obstacle, Placement, Stand, Sweep, View, view
+from tether.model.kinematics import Profile
+from tether.model.planner import Plan, plan
+from tether.model.world import Module, Point, Workspace
+
+Placements = Mapping[str, Placement]
+
+
+class Geometry(Protocol):
+    """What the scheduler may ask of geometry. Placements cover the *other* modules."""
+
+    def inside(self, module: str, at: Point) -> bool:
+        """The module's footprint at ``at`` lies inside the workspace."""
+
+    def plan(self, module: str, start: Point, goal: Point, placements: Placements,
+             straight_line: bool = False) -> Plan:
+        """A path from start to goal avoiding the placements, or why there is none."""
+
+    def path_free(self, module: str, path: Sequence[Point], placements: Placements) -> bool:
+        """The module moving along ``path`` touches none of the placements."""
+
+    def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
+        """The placed modules that the module moving along ``path`` would hit."""
+
+    def displacement(self, module: str, at: Point, placements: Placements,
+                     clear: Sequence[tuple[str, Sweep]]) -> Point | None:
+        """A good place to displace the module to: free of the placements and of
+        the swept regions in ``clear``, nearest first, retracting along its own
+        cable first (§3.3.1 step 3). None when there is no such place."""
+
+
+@dataclass(frozen=True, slots=True)
+class ContourGeometry:
+    """Geometry by obstacle contours (§4): exact, O(n log n) per question."""
+
+    workspace: Workspace
+    modules: Mapping[str, Module]
+    profile: Profile
+
+    def _view(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> View:
+        mods = self.modules
+        obstacles = [Obstacle(mods[mid], pl) for mid, pl in placements.items() if mid != module]
+        obstacles.extend(Obstacle(mods[mid], sw) for mid, sw in extra if mid != module)
+        return view(self.workspace, mods[module], obstacles)
+
+    def inside(self, module: str, at: Point) -> bool:
+        return self.modules[module].fits(self.workspace, at)
+
+    def plan(self, module: str, start: Point, goal: Point, placements: Placements,
+             straight_line: bool = False) -> Plan:
+        return plan(self._view(module, placements), start, goal, self.profile, straight_line=straight_line)
+
+    def path_free(self, module: str, path: Sequence[Point], placements: Placements) -> bool:
+        return self._view(module, placements).path_free(path)
+
+    def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
+        return self._view(module, placements).hits(path)
+
+    def displacement(self, module: str, at: Point, placements: Placements,
+                     clear: Sequence[tuple[str, Sweep]]) -> Point | None:
+        v = self._view(module, placements, clear)
+        c = v.contour
+        x, y = v.centre(at)
+        candidates: list[tuple[float, Point]] = []
+        xs = sorted({min(max(b, v.xmin), v.xmax) for b in c.xs} | {min(max(x, v.xmin), v.xmax), v.xmin, v.xmax})
+        for bx in xs:
+            top = min(y, c.value_at(bx))
+            if top >= v.ymin - EPS:
+                h = max(top, v.ymin)
+                # Retracting first: time to retract, then to move across.
+                cost = self.profile.segment_time(abs(y - h)) + self.profile.segment_time(abs(bx - x))
+                candidates.append((cost, (bx, h)))
+        if not candidates:
+            return None
+        candidates.sort()
+        return v.point_of_interest(candidates[0][1])
+
+
+def stand_all(modules: Mapping[str, Point]) -> dict[str, Placement]:
+    return {mid: Stand(at) for mid, at in modules.items()}

@@ -1,0 +1,125 @@
+"""The scheduling policy: which enabled action to take next (§3.3).
+
+The actions in :mod:`tether.model.scheduler` say what *may* happen; this
+module decides what *does*, as the daemon's control cycle: judge new
+requests (reject the illegal, reject immediate ones that cannot start now,
+queue the rest), start every committed move that is free in its
+IN_PROGRESS perspective (highest precedence first), then commit the first
+serviceable queued request that can be committed (oldest first: requests
+are served on availability, and among the available the one waiting
+longest goes first, the ageing rule that gives every satisfiable request
+its turn). Repeat until nothing is enabled.
+
+:func:`enabled_actions` lists every enabled action with its parameters, so
+the conformance tests can compare the model's choices with the spec's.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+
+from tether.model.attributes import Attribute
+from tether.model.commitment import Blocked, find_commitment
+from tether.model.events import Event
+from tether.model.planning import Geometry
+from tether.model.scheduler import (Commitment, Execute, Perspective, State, Status, Step, commit_move,
+                                    illegal, note_waiting, placements, queue_request, reject_request,
+                                    start_move)
+
+
+@dataclass(frozen=True, slots=True)
+class Action:
+    """One enabled action with its parameters (spec action name first)."""
+
+    name: str                       # RejectRequest, QueueRequest, CommitMove, StartMove
+    request: str | None = None
+    move: str | None = None
+    commitment: Commitment | None = None
+    reason: str | None = None
+
+
+def startable(state: State, geo: Geometry, vid: str, now: float) -> bool:
+    mv = state.moves[vid]
+    return geo.path_free(mv.module, mv.path,
+                         placements(state, Perspective.IN_PROGRESS, now, considered=mv, exclude=mv.module))
+
+
+def judge(state: State, geo: Geometry, rid: str, now: float) -> Action:
+    """What happens to a request in the inbox."""
+    e = state.requests[rid]
+    why = e.reason or illegal(state, e, geo.inside)
+    if why:
+        return Action("RejectRequest", request=rid, reason=why)
+    if e.has(Attribute.IMMEDIATE):
+        c = find_commitment(state, geo, rid, now)
+        if isinstance(c, Blocked):
+            return Action("RejectRequest", request=rid, reason=c.reason)
+        return Action("CommitMove", request=rid, commitment=c)
+    return Action("QueueRequest", request=rid)
+
+
+def enabled_actions(state: State, geo: Geometry, now: float) -> list[Action]:
+    """Every scheduler action enabled now, each with its parameters."""
+    out = [judge(state, geo, rid, now) for rid in state.inbox]
+    out += [Action("StartMove", move=vid) for vid, mv in state.moves.items()
+            if mv.started is None and startable(state, geo, vid, now)]
+    for e in state.queued():
+        if e.id in state.serviceable(e.module) and state.units[e.module].move is None:
+            c = find_commitment(state, geo, e.id, now)
+            if not isinstance(c, Blocked):
+                out.append(Action("CommitMove", request=e.id, commitment=c))
+    return out
+
+
+def apply(state: State, action: Action, now: float) -> Step:
+    if action.name == "RejectRequest":
+        return reject_request(state, action.request, action.reason, now)
+    if action.name == "QueueRequest":
+        return queue_request(state, action.request, now)
+    if action.name == "CommitMove":
+        return commit_move(state, action.request, action.commitment, now)
+    if action.name == "StartMove":
+        return start_move(state, action.move, True, now)
+    raise ValueError(f"unknown action {action.name}")
+
+
+def advance(state: State, geo: Geometry, now: float, limit: int = 100_000) -> Step:
+    """Take enabled actions by the policy until none is left (one control cycle)."""
+    events: list[Event] = []
+    commands: list[Execute] = []
+
+    def take(step: Step) -> State:
+        assert step.enabled, step.why
+        events.extend(step.events)
+        commands.extend(step.commands)
+        return step.state
+
+    for _ in range(limit):
+        if state.inbox:
+            state = take(apply(state, judge(state, geo, state.inbox[0], now), now))
+            continue
+        ahead = sorted((mv for mv in state.moves.values() if mv.started is None),
+                       key=lambda mv: (-mv.precedence, mv.rank))
+        starts = [mv.id for mv in ahead if startable(state, geo, mv.id, now)]
+        if starts:
+            state = take(start_move(state, starts[0], True, now))
+            continue
+        committed = False
+        for e in state.queued():
+            if state.units[e.module].move is not None:
+                state = note_waiting(state, e.id, f"module {e.module} is busy", (e.module,))
+                continue
+            if e.id not in state.serviceable(e.module):
+                owner = state.units[e.module].owner
+                state = note_waiting(state, e.id, f"module {e.module} is owned by {owner}", (f"owner {owner}",))
+                continue
+            c = find_commitment(state, geo, e.id, now)
+            if isinstance(c, Blocked):
+                state = note_waiting(state, e.id, c.reason, c.blockers)
+                continue
+            state = take(commit_move(state, e.id, c, now))
+            committed = True
+            break
+        if not committed:
+            break
+    return Step(state, tuple(events), tuple(commands))

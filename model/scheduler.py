@@ -1,0 +1,435 @@
+"""The scheduler's state and actions (paper §3), as TLA+-style guarded steps.
+
+Theory of operation. The state is a frozen value: per module its resting
+position, owner, planned move and two request queues (owner / others,
+§3.2); per request its record; the planned moves; the global precedence
+index. Every action is a pure function ``action(state, ..., now) ->
+Step`` that either is not enabled (``Step.enabled`` is False, with the
+reason) or returns the new state, the trace events and the controller
+commands it implies. The parameters are explicit, as in the spec: which
+request, which move, which commitment (the chain of paths found by
+:mod:`tether.model.commitment`). *Choosing* among enabled actions is the
+policy's job (:mod:`tether.model.policy`), kept apart so the conformance
+tests can enumerate every enabled action.
+
+Where a module is, in each perspective (§3.2), is :func:`placements`: the
+one function every action and check uses. IN_PROGRESS depends on the move
+considered: committed moves *ahead* of it (higher precedence, or the same
+request's cascade earlier in post-order) sweep their path; those behind it
+stand where they are.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field, replace
+from enum import Enum
+
+from tether.model.attributes import Attribute, parse_attributes
+from tether.model.events import Commit, Complete, Event, Notify, Reject, Start, Submit
+from tether.model.geometry import Placement, Stand, Sweep
+from tether.model.kinematics import Profile, path_time, remaining_path
+from tether.model.world import Point, Request, Scenario
+
+
+class Status(str, Enum):
+    PENDING = "pending"      # arrived, not yet judged (spec: in the inbox)
+    QUEUED = "queued"
+    COMMITTED = "committed"
+    MOVING = "moving"
+    DONE = "done"
+    REJECTED = "rejected"
+
+
+class ModuleState(str, Enum):
+    MOVING = "moving"
+    COMMITTED = "committed"
+    WAITING = "waiting"
+    IDLE = "idle"
+
+
+class Perspective(str, Enum):
+    STATIC = "static"
+    IN_PROGRESS = "in_progress"
+    COMMITTED = "committed"
+
+
+@dataclass(frozen=True, slots=True)
+class Move:
+    """A planned move: committed (``started`` is None) or in progress."""
+
+    id: str
+    request: str
+    module: str
+    path: tuple[Point, ...]
+    precedence: int
+    rank: int                      # position in its request's post-order cascade (0 first)
+    predicted_start: float
+    predicted_finish: float
+    started: float | None = None
+
+    def ahead_of(self, other: Move) -> bool:
+        """True when this move must go before ``other`` should they conflict (§3.3.2)."""
+        return (self.precedence, -self.rank) > (other.precedence, -other.rank)
+
+
+@dataclass(frozen=True, slots=True)
+class Entry:
+    """A request as the scheduler keeps it."""
+
+    id: str
+    seq: int
+    process: str
+    module: str
+    to: Point
+    attributes: frozenset[Attribute]
+    names: tuple[str, ...]            # the attributes as submitted
+    status: Status
+    reason: str | None = None         # why rejected, or what it waits for
+    blockers: tuple[str, ...] = ()    # modules (or an owner) it waits for
+    moves: tuple[str, ...] = ()       # the moves committed for it
+
+    def has(self, attribute: Attribute) -> bool:
+        return attribute in self.attributes
+
+
+@dataclass(frozen=True, slots=True)
+class Unit:
+    """A module's scheduling record."""
+
+    id: str
+    at: Point                          # where it rests (where its move starts)
+    owner: str | None = None
+    move: str | None = None            # its planned move, committed or moving
+    owner_queue: tuple[str, ...] = ()
+    others_queue: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class State:
+    units: Mapping[str, Unit]
+    requests: Mapping[str, Entry]
+    moves: Mapping[str, Move]
+    profile: Profile
+    precedence: int = 0               # the global index: the last one given out (§3.3.2)
+    next_request: int = 1
+    next_move: int = 1
+    inbox: tuple[str, ...] = ()       # submitted, not yet judged
+
+    # --- derived ------------------------------------------------------------
+
+    def module_state(self, module: str) -> ModuleState:
+        u = self.units[module]
+        if u.move is not None:
+            return ModuleState.MOVING if self.moves[u.move].started is not None else ModuleState.COMMITTED
+        return ModuleState.WAITING if self.serviceable(module) else ModuleState.IDLE
+
+    def serviceable(self, module: str) -> tuple[str, ...]:
+        """The queued requests for the module that may be serviced now (§3.2)."""
+        u = self.units[module]
+        return u.owner_queue if u.owner is not None else u.others_queue
+
+    def position(self, module: str, now: float) -> Point:
+        u = self.units[module]
+        if u.move is not None:
+            mv = self.moves[u.move]
+            if mv.started is not None:
+                from tether.model.kinematics import position_at
+                return position_at(self.profile, mv.path, now - mv.started)
+        return u.at
+
+    def queued(self) -> list[Entry]:
+        return sorted((e for e in self.requests.values() if e.status is Status.QUEUED), key=lambda e: e.seq)
+
+
+@dataclass(frozen=True, slots=True)
+class Execute:
+    """Controller command: run this buffered path for this module now."""
+
+    module: str
+    move: str
+    path: tuple[Point, ...]
+
+
+@dataclass(frozen=True, slots=True)
+class Step:
+    """The outcome of one action: a new state with what it emitted, or not enabled."""
+
+    state: State
+    events: tuple[Event, ...] = ()
+    commands: tuple[Execute, ...] = ()
+    enabled: bool = True
+    why: str = ""
+
+
+def disabled(state: State, why: str) -> Step:
+    return Step(state, enabled=False, why=why)
+
+
+def initial_state(scenario: Scenario) -> State:
+    """The scheduler's state for a scenario's world at time 0 (all modules at rest)."""
+    units = {m.id: Unit(m.id, m.at) for m in scenario.modules}
+    return State(units=units, requests={}, moves={}, profile=scenario.profile)
+
+
+# --- perspectives (§3.2) -----------------------------------------------------
+
+def placements(state: State, perspective: Perspective, now: float, considered: Move | None = None,
+               exclude: str | None = None) -> dict[str, Placement]:
+    """Where every module (but ``exclude``) is taken to be in a perspective."""
+    out: dict[str, Placement] = {}
+    for mid, u in state.units.items():
+        if mid == exclude:
+            continue
+        mv = state.moves[u.move] if u.move is not None else None
+        if mv is None:
+            out[mid] = Stand(u.at)
+        elif perspective is Perspective.STATIC:
+            out[mid] = Stand(mv.path[-1])
+        elif mv.started is not None:
+            out[mid] = Sweep(remaining_path(state.profile, mv.path, now - mv.started))
+        elif perspective is Perspective.COMMITTED or (considered is not None and mv.ahead_of(considered)):
+            out[mid] = Sweep(mv.path)
+        else:
+            out[mid] = Stand(u.at)
+    return out
+
+
+# --- legality (§3.2: illegal requests are discarded, never queued) ------------
+
+def illegal(state: State, entry: Entry, inside) -> str | None:
+    """Why a request can never be served, or None. ``inside(module, at)`` is geometry's."""
+    if entry.module not in state.units:
+        return f"unknown module {entry.module!r}"
+    if not inside(entry.module, entry.to):
+        return "destination outside the workspace"
+    if entry.has(Attribute.RELEASE):
+        u = state.units[entry.module]
+        acquiring = any(e.process == entry.process and e.module == entry.module and e.has(Attribute.ACQUIRE)
+                        and e.status in (Status.QUEUED, Status.COMMITTED, Status.MOVING)
+                        for e in state.requests.values())
+        if u.owner != entry.process and not acquiring:
+            return f"release of module {entry.module!r} by process {entry.process!r}, which neither owns it nor has asked for it"
+    return None
+
+
+# --- actions ---------------------------------------------------------------
+
+def submit_request(state: State, request: Request, now: float) -> Step:
+    """A process's request arrives (environment): it is recorded, not yet judged.
+    spec: SubmitRequest"""
+    rid = f"r{state.next_request}"
+    attrs = parse_attributes(request.attributes)
+    entry = Entry(rid, state.next_request, request.process, request.module, request.to,
+                  attrs if not isinstance(attrs, str) else frozenset(), tuple(request.attributes),
+                  Status.PENDING, reason=attrs if isinstance(attrs, str) else None)
+    new = replace(state, requests={**state.requests, rid: entry}, next_request=state.next_request + 1,
+                  inbox=state.inbox + (rid,))
+    return Step(new, (Submit(now, rid, request.process, request.module, request.to, tuple(request.attributes)),))
+
+
+def reject_request(state: State, rid: str, reason: str, now: float) -> Step:
+    """The daemon discards a request with a reason: illegal, or immediate and not
+    startable now (§3.1, §3.2). spec: RejectRequest"""
+    e = state.requests.get(rid)
+    if e is None or e.status not in (Status.PENDING, Status.QUEUED):
+        return disabled(state, f"request {rid} is not pending")
+    if e.status is Status.QUEUED and not e.has(Attribute.IMMEDIATE):
+        return disabled(state, f"request {rid} is queued and legal")
+    return Step(_finish_request(state, e, Status.REJECTED, reason), (Reject(now, rid, reason),))
+
+
+def queue_request(state: State, rid: str, now: float) -> Step:
+    """A legal, non-immediate request joins its module's owner or others queue (§3.2).
+    spec: QueueRequest"""
+    e = state.requests.get(rid)
+    if e is None or e.status is not Status.PENDING or rid not in state.inbox:
+        return disabled(state, f"request {rid} is not in the inbox")
+    if e.reason is not None or e.module not in state.units or e.has(Attribute.IMMEDIATE):
+        return disabled(state, f"request {rid} may not be queued")
+    u = state.units[e.module]
+    if u.owner is not None and u.owner == e.process:
+        u = replace(u, owner_queue=u.owner_queue + (rid,))
+    else:
+        u = replace(u, others_queue=u.others_queue + (rid,))
+    blockers = (f"owner {state.units[e.module].owner}",) if u.owner not in (None, e.process) else ()
+    reason = f"module {e.module} is owned by {u.owner}" if blockers else None
+    new = replace(state, units={**state.units, u.id: u},
+                  requests={**state.requests, rid: replace(e, status=Status.QUEUED, reason=reason, blockers=blockers)},
+                  inbox=tuple(r for r in state.inbox if r != rid))
+    return Step(new)
+
+
+@dataclass(frozen=True, slots=True)
+class Commitment:
+    """What a commit fixes: the moves in post-order (displacements first, the
+    request's own move last) and whether the last starts at once (§3.3.1 step 1)."""
+
+    chain: tuple[tuple[str, tuple[Point, ...]], ...]
+    start_now: bool
+    step: int                      # which step of §3.3.1 found it: 1, 2 or 3
+
+
+def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> Step:
+    """The daemon commits a request's moves, all with a new precedence (§3.3.1).
+    spec: CommitMove"""
+    e = state.requests.get(rid)
+    if e is None:
+        return disabled(state, f"unknown request {rid}")
+    immediate = e.has(Attribute.IMMEDIATE)
+    if not ((e.status is Status.QUEUED and not immediate) or (e.status is Status.PENDING and immediate and rid in state.inbox)):
+        return disabled(state, f"request {rid} is not waiting to be committed")
+    if immediate and not commitment.start_now:
+        return disabled(state, "an immediate request commits only a move that starts now")
+    if not commitment.chain or commitment.chain[-1][0] != e.module:
+        return disabled(state, "the commitment does not end with the request's own move")
+    root = state.units[e.module]
+    if root.move is not None:
+        return disabled(state, f"module {e.module} already has a planned move")
+    if root.owner is not None and root.owner != e.process:
+        return disabled(state, f"module {e.module} is owned by {root.owner}")
+    if not immediate and rid not in state.serviceable(e.module):
+        return disabled(state, f"request {rid} is not serviceable")
+    for mid, path in commitment.chain[:-1]:
+        u = state.units.get(mid)
+        if u is None or u.move is not None or (u.owner is not None and u.owner != e.process):
+            return disabled(state, f"module {mid} may not be displaced")
+    for mid, path in commitment.chain:
+        if path[0] != state.units[mid].at:
+            return disabled(state, f"the path for {mid} does not start where it is")
+    precedence = state.precedence - 1
+    units, moves = dict(state.units), dict(state.moves)
+    events: list[Event] = []
+    commands: list[Execute] = []
+    n = state.next_move
+    finish = now
+    ids = []
+    for rank, (mid, path) in enumerate(commitment.chain):
+        vid = f"v{n}"
+        n += 1
+        t = path_time(state.profile, path)
+        start = max(now, _predicted_start(state, mid, path, now), finish if rank else now)
+        started = now if (commitment.start_now and rank == len(commitment.chain) - 1) else None
+        mv = Move(vid, rid, mid, tuple(path), precedence, rank, start if started is None else now,
+                  (start if started is None else now) + t, started)
+        finish = mv.predicted_finish
+        moves[vid] = mv
+        units[mid] = replace(units[mid], move=vid)
+        ids.append(vid)
+        events.append(Commit(now, vid, rid, mid, mv.path, precedence, rank, mv.predicted_start, mv.predicted_finish))
+        if started is not None:
+            events.append(Start(now, vid, mid))
+            commands.append(Execute(mid, vid, mv.path))
+    status = Status.MOVING if commitment.start_now else Status.COMMITTED
+    entry = replace(e, status=status, reason=None, blockers=(), moves=tuple(ids))
+    root_u = units[e.module]
+    units[e.module] = replace(root_u, owner_queue=_without(root_u.owner_queue, rid),
+                              others_queue=_without(root_u.others_queue, rid))
+    new = replace(state, units=units, moves=moves, requests={**state.requests, rid: entry},
+                  precedence=precedence, next_move=n, inbox=_without(state.inbox, rid))
+    return Step(new, tuple(events), tuple(commands))
+
+
+def start_move(state: State, vid: str, free: bool, now: float) -> Step:
+    """The daemon starts a committed move whose path is free in its IN_PROGRESS
+    perspective (§3.3.2); ``free`` is geometry's answer for that check.
+    spec: StartMove"""
+    mv = state.moves.get(vid)
+    if mv is None or mv.started is not None:
+        return disabled(state, f"move {vid} is not committed")
+    if not free:
+        return disabled(state, f"move {vid} is not free in its IN_PROGRESS perspective")
+    t = path_time(state.profile, mv.path)
+    moves = {**state.moves, vid: replace(mv, started=now, predicted_start=now, predicted_finish=now + t)}
+    requests = dict(state.requests)
+    e = requests[mv.request]
+    if e.module == mv.module and e.status is Status.COMMITTED:
+        requests[e.id] = replace(e, status=Status.MOVING)
+    new = replace(state, moves=moves, requests=requests)
+    return Step(new, (Start(now, vid, mv.module),), (Execute(mv.module, vid, mv.path),))
+
+
+def complete_move(state: State, vid: str, now: float) -> Step:
+    """A motion finishes (environment): the module rests at its destination; for
+    the request's own move, ownership is acquired or released and the process
+    is notified (§3.1, §3.2). spec: CompleteMove"""
+    mv = state.moves.get(vid)
+    if mv is None or mv.started is None:
+        return disabled(state, f"move {vid} is not in progress")
+    units = dict(state.units)
+    u = replace(units[mv.module], at=mv.path[-1], move=None)
+    moves = {k: v for k, v in state.moves.items() if k != vid}
+    requests = dict(state.requests)
+    e = requests[mv.request]
+    events: list[Event] = []
+    if e.module == mv.module:
+        if e.has(Attribute.ACQUIRE):
+            # The new owner's own requests for the module move to its owner queue.
+            mine = tuple(r for r in u.others_queue if requests[r].process == e.process)
+            u = replace(u, owner=e.process, owner_queue=u.owner_queue + mine,
+                        others_queue=tuple(r for r in u.others_queue if r not in mine))
+        elif e.has(Attribute.RELEASE) and u.owner == e.process:
+            u = replace(u, owner=None, others_queue=u.others_queue + u.owner_queue, owner_queue=())
+        requests[e.id] = replace(e, status=Status.DONE, reason=None, blockers=())
+    units[mv.module] = u
+    events.append(Complete(now, vid, mv.module, mv.path[-1], u.owner))
+    if e.module == mv.module and e.has(Attribute.NOTIFY):
+        events.append(Notify(now, e.id, e.process))
+    new = replace(state, units=units, moves=moves, requests=requests)
+    return Step(new, tuple(events))
+
+
+def note_waiting(state: State, rid: str, reason: str, blockers: tuple[str, ...]) -> State:
+    """Record what a queued request waits for (an explanation, not an action)."""
+    e = state.requests[rid]
+    if e.reason == reason and e.blockers == blockers:
+        return state
+    return replace(state, requests={**state.requests, rid: replace(e, reason=reason, blockers=blockers)})
+
+
+def release_process(state: State, process: str, now: float) -> Step:
+    """A process leaves: what it owned is released; its queued and pending
+    requests are withdrawn (its planned moves still finish). spec: LeaveProcess"""
+    units = dict(state.units)
+    requests = dict(state.requests)
+    events: list[Event] = []
+    for rid, e in state.requests.items():
+        if e.process == process and e.status in (Status.PENDING, Status.QUEUED):
+            requests[rid] = replace(e, status=Status.REJECTED, reason=f"process {process} left")
+            events.append(Reject(now, rid, f"process {process} left"))
+    for mid, u in state.units.items():
+        oq = tuple(r for r in u.owner_queue if requests[r].status is Status.QUEUED)
+        xq = tuple(r for r in u.others_queue if requests[r].status is Status.QUEUED)
+        if u.owner == process:
+            units[mid] = replace(u, owner=None, owner_queue=(), others_queue=xq + oq)
+        else:
+            units[mid] = replace(u, owner_queue=oq, others_queue=xq)
+    new = replace(state, units=units, requests=requests,
+                  inbox=tuple(r for r in state.inbox if requests[r].status is Status.PENDING))
+    return Step(new, tuple(events))
+
+
+# --- helpers -----------------------------------------------------------------
+
+def _without(queue: tuple[str, ...], rid: str) -> tuple[str, ...]:
+    return tuple(r for r in queue if r != rid)
+
+
+def _finish_request(state: State, e: Entry, status: Status, reason: str | None) -> State:
+    units = state.units
+    if e.module in units:
+        u = units[e.module]
+        if e.id in u.owner_queue or e.id in u.others_queue:
+            units = {**units, u.id: replace(u, owner_queue=_without(u.owner_queue, e.id),
+                                            others_queue=_without(u.others_queue, e.id))}
+    return replace(state, units=units, requests={**state.requests, e.id: replace(e, status=status, reason=reason)},
+                   inbox=_without(state.inbox, e.id))
+
+
+def _predicted_start(state: State, module: str, path, now: float) -> float:
+    """A committed move can start once the planned moves before it have ended:
+    the latest predicted finish of the moves already planned (a safe estimate)."""
+    latest = now
+    for mv in state.moves.values():
+        latest = max(latest, mv.predicted_finish)
+    return latest

@@ -1,0 +1,84 @@
+"""`tether schedule`: a scenario's requests run to completion on the simulator.
+
+All requests are submitted at time 0 in order; the reference model's
+policy drives the kinematic simulator under a manual clock that jumps from
+one event to the next (a completion, or the next control tick while
+modules move), so a run is deterministic and much faster than real time.
+The trace is the list of events of DESIGN.md §8; a last Quiesce event
+lists the requests still waiting when nothing can progress any more.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from tether.model.events import Event, Quiesce
+from tether.model.planning import ContourGeometry
+from tether.model.policy import advance
+from tether.model.scheduler import State, Status, complete_move, initial_state, submit_request
+from tether.model.world import Scenario
+from tether.runtime.clock import ManualClock
+from tether.runtime.controller import SimulatedController
+
+TICK = 0.05          # s of simulated time between control cycles while modules move
+MAX_TIME = 24 * 3600.0
+
+
+@dataclass
+class Run:
+    """The outcome of one simulated run."""
+
+    state: State
+    events: list[Event]
+    makespan: float
+
+
+def simulate(scenario: Scenario, tick: float = TICK) -> Run:
+    geo = ContourGeometry(scenario.workspace, {m.id: m for m in scenario.modules}, scenario.profile)
+    clock = ManualClock()
+    sim = SimulatedController({m.id: m.at for m in scenario.modules}, clock)
+    state = initial_state(scenario)
+    events: list[Event] = []
+    for request in scenario.requests:
+        step = submit_request(state, request, 0.0)
+        state = step.state
+        events.extend(step.events)
+    makespan = 0.0
+    while True:
+        now = clock.now()
+        for done in sim.poll_completed():
+            vid = state.units[done.module_id].move
+            step = complete_move(state, vid, done.t)
+            state = step.state
+            events.extend(step.events)
+            makespan = max(makespan, done.t)
+        step = advance(state, geo, now)
+        state = step.state
+        events.extend(step.events)
+        for cmd in step.commands:
+            sim.execute(cmd.module, list(cmd.path), scenario.profile)
+        moving = [mv for mv in state.moves.values() if mv.started is not None]
+        if not moving:
+            if sim.poll_completed():  # zero-length moves complete at once
+                raise AssertionError("completions outside a motion")
+            if not step.events and not step.commands:
+                break
+            continue
+        finish = min(mv.predicted_finish for mv in moving)
+        nxt = min(finish, now + tick) if _anything_waits(state) else finish
+        if nxt > MAX_TIME:
+            break
+        clock.set(max(nxt, now))
+    waiting = tuple((e.id, e.reason or "waiting") for e in state.queued())
+    events.append(Quiesce(clock.now(), waiting))
+    return Run(state, events, makespan)
+
+
+def _anything_waits(state: State) -> bool:
+    """Ticks matter only when a committed move or a queued request could use them."""
+    return any(mv.started is None for mv in state.moves.values()) or any(
+        e.status is Status.QUEUED for e in state.requests.values())
+
+
+def schedule_answer(scenario: Scenario) -> list[dict]:
+    return [e.to_json() for e in simulate(scenario).events]

@@ -1,0 +1,163 @@
+"""`tether schedule` and the attributes of §3.1, on small hand-made cells."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from tether.model.scenario import load_scenario
+from tether.runtime.schedule import simulate
+
+PROFILE = [[2000, 400], [1000, 800]]
+
+
+def cell(modules, requests, width=700, height=600, clearance=0):
+    return {"workspace": {"width": width, "height": height, "clearance": clearance},
+            "modules": modules, "profile": PROFILE, "requests": requests}
+
+
+def mod(ident, cable, at, size=(100, 100)):
+    return {"id": ident, "size": list(size), "cable": cable, "at": list(at)}
+
+
+def trace(doc):
+    return [e.to_json() for e in simulate(load_scenario(doc)).events]
+
+
+def actions(events, name):
+    return [e for e in events if e["action"] == name]
+
+
+# Figure 1 of the paper, as a chain: m1 can reach its goal only if m2 moves,
+# m2 only if m3 moves first, m3 only if m4 does.
+FIGURE1 = cell([mod("m1", "south", (50, 150)), mod("m2", "north", (50, 500)), mod("m3", "north", (150, 500)),
+                mod("m4", "north", (250, 500)), mod("m5", "east", (450, 300))],
+               [{"process": "p1", "module": "m1", "to": [50, 480], "attributes": ["notify"]}])
+
+
+def test_figure1_cascade_runs_in_post_order():
+    ev = trace(FIGURE1)
+    commits = actions(ev, "Commit")
+    assert [c["module"] for c in commits] == ["m4", "m3", "m2", "m1"]
+    assert {c["request"] for c in commits} == {"r1"}
+    assert len({c["precedence"] for c in commits}) == 1       # all get the request's precedence
+    starts = [e["move"] for e in actions(ev, "Start")]
+    assert starts == [c["move"] for c in commits]             # started in post-order
+    done = {e["module"]: e["at"] for e in actions(ev, "Complete")}
+    assert done["m1"] == [50.0, 480.0]
+    assert actions(ev, "Notify") == [{"t": ev[-2]["t"], "action": "Notify", "request": "r1", "process": "p1"}]
+    assert ev[-1]["action"] == "Quiesce" and ev[-1]["waiting"] == []
+
+
+def test_non_disturbing_waits_instead_of_displacing():
+    doc = json.loads(json.dumps(FIGURE1))
+    doc["requests"][0]["attributes"] = ["non_disturbing"]
+    ev = trace(doc)
+    assert actions(ev, "Commit") == []
+    assert ev[-1]["waiting"][0]["request"] == "r1"
+    assert "occupied by m2" in ev[-1]["waiting"][0]["reason"]
+
+
+def test_immediate_is_rejected_when_it_cannot_start_now():
+    doc = json.loads(json.dumps(FIGURE1))
+    doc["requests"][0]["attributes"] = ["immediate"]
+    ev = trace(doc)
+    (rej,) = actions(ev, "Reject")
+    assert rej["request"] == "r1" and rej["reason"].startswith("immediate move cannot start now")
+    assert actions(ev, "Commit") == []
+
+
+def test_immediate_moves_start_at_once():
+    doc = cell([mod("m1", "south", (100, 150))], [{"process": "p", "module": "m1", "to": [400, 150],
+                                                  "attributes": ["immediate"]}])
+    ev = trace(doc)
+    assert [e["action"] for e in ev] == ["Submit", "Commit", "Start", "Complete", "Quiesce"]
+    assert ev[1]["t"] == ev[2]["t"] == 0.0
+
+
+def test_straight_line_only_as_a_straight_line():
+    blocker = mod("b", "north", (350, 380))
+    doc = cell([mod("m1", "south", (100, 300)), blocker],
+               [{"process": "p", "module": "m1", "to": [600, 300], "attributes": ["straight_line", "non_disturbing"]}])
+    ev = trace(doc)
+    assert actions(ev, "Commit") == []
+    assert "straight line blocked by b" in ev[-1]["waiting"][0]["reason"]
+    doc["requests"][0]["attributes"] = ["straight_line"]   # may displace b out of the straight line
+    ev = trace(doc)
+    mine = [c for c in actions(ev, "Commit") if c["module"] == "m1"]
+    assert len(mine) == 1 and len(mine[0]["path"]) == 2
+
+
+def test_ownership_locks_out_other_processes_until_release():
+    doc = cell([mod("m1", "south", (100, 150))], [
+        {"process": "p1", "module": "m1", "to": [200, 150], "attributes": ["acquire"]},
+        {"process": "p2", "module": "m1", "to": [500, 150]},
+        {"process": "p1", "module": "m1", "to": [300, 150]},
+        {"process": "p1", "module": "m1", "to": [250, 150], "attributes": ["release"]},
+    ])
+    ev = trace(doc)
+    completes = actions(ev, "Complete")
+    owners = [c["owner"] for c in completes]
+    ats = [c["at"][0] for c in completes]
+    # p1 acquires, moves while owning, releases; only then does p2's request run.
+    assert owners[0] == "p1" and owners[-1] is None
+    assert ats[-1] == 500.0
+    assert ats.index(500.0) > owners.index(None)
+
+
+def test_release_by_a_process_that_does_not_own_is_illegal():
+    doc = cell([mod("m1", "south", (100, 150))],
+               [{"process": "p2", "module": "m1", "to": [200, 150], "attributes": ["release"]}])
+    ev = trace(doc)
+    (rej,) = actions(ev, "Reject")
+    assert "neither owns it" in rej["reason"]
+
+
+@pytest.mark.parametrize("request_,words", [
+    ({"process": "p", "module": "zz", "to": [1, 1]}, "unknown module"),
+    ({"process": "p", "module": "m1", "to": [690, 150]}, "outside the workspace"),
+    ({"process": "p", "module": "m1", "to": [200, 150], "attributes": ["acquire", "release"]}, "contradictory"),
+    ({"process": "p", "module": "m1", "to": [200, 150], "attributes": ["fast"]}, "unknown attribute"),
+])
+def test_illegal_requests_are_rejected_at_once_and_never_queued(request_, words):
+    ev = trace(cell([mod("m1", "south", (100, 150))], [request_]))
+    assert [e["action"] for e in ev] == ["Submit", "Reject", "Quiesce"]
+    assert words in ev[1]["reason"] and ev[1]["t"] == 0.0
+
+
+def test_others_wait_in_the_others_queue_not_rejected():
+    doc = cell([mod("m1", "south", (100, 150))], [
+        {"process": "p1", "module": "m1", "to": [200, 150], "attributes": ["acquire"]},
+        {"process": "p2", "module": "m1", "to": [500, 150]},
+    ])
+    ev = trace(doc)
+    assert actions(ev, "Reject") == []
+    assert ev[-1]["waiting"] == [{"request": "r2", "reason": "module m1 is owned by p1"}]
+
+
+def run_cli(*args, stdin: str):
+    return subprocess.run([sys.executable, "-m", "tether.runtime.cli", *args], input=stdin,
+                          capture_output=True, text=True, timeout=120)
+
+
+def test_schedule_cli_json_lines_one_array_per_line():
+    lines = [json.dumps(FIGURE1), "{not json", json.dumps(cell([mod("m1", "south", (100, 150))], []))]
+    out = run_cli("schedule", stdin="\n".join(lines) + "\n")
+    answers = [json.loads(line) for line in out.stdout.splitlines()]
+    assert len(answers) == 3 and out.returncode == 1
+    assert isinstance(answers[0], list) and answers[0][-1]["action"] == "Quiesce"
+    assert "error" in answers[1] and answers[1]["error"].startswith("line 2")
+    assert answers[2] == [{"t": 0.0, "action": "Quiesce", "waiting": []}]
+
+
+def test_trace_events_carry_the_required_fields():
+    required = {"Submit": {"t", "request", "process", "module", "to", "attributes"},
+                "Reject": {"t", "request", "reason"},
+                "Commit": {"t", "move", "request", "module", "path", "precedence"},
+                "Start": {"t", "move"}, "Complete": {"t", "move", "module", "at", "owner"},
+                "Notify": {"t", "request", "process"}, "Quiesce": {"t", "waiting"}}
+    for e in trace(FIGURE1):
+        assert required[e["action"]] <= set(e), e

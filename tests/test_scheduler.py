@@ -1,0 +1,254 @@
+"""The scheduler (§3) as a state machine, checked with code that shares nothing
+with the contour kernel: shadows are plain rectangles computed here from
+positions the kinematics give, sampled densely over time."""
+
+from __future__ import annotations
+
+import math
+
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
+
+from tether.model.attributes import Attribute
+from tether.model.kinematics import Profile, position_at
+from tether.model.planning import ContourGeometry
+from tether.model.policy import advance
+from tether.model.scenario import first_overlap
+from tether.model.scheduler import (ModuleState, State, Status, complete_move, initial_state, release_process,
+                                    submit_request)
+from tether.model.world import Edge, Module, Request, Scenario, Workspace
+
+PROFILE = Profile.from_pairs([[2000, 400], [1000, 800]])
+TICK = 0.05
+SAMPLE = 0.01
+
+
+def shadow(m: Module, at, ws: Workspace):
+    """Shadow rectangle straight from DESIGN.md §1 (no tether.model code)."""
+    cx, cy = at[0] - m.tool[0], at[1] - m.tool[1]
+    c = ws.clearance
+    x0, x1 = cx - m.size[0] / 2 - c, cx + m.size[0] / 2 + c
+    y0, y1 = cy - m.size[1] / 2 - c, cy + m.size[1] / 2 + c
+    if m.cable is Edge.SOUTH:
+        y0 = 0.0
+    elif m.cable is Edge.NORTH:
+        y1 = ws.height
+    elif m.cable is Edge.WEST:
+        x0 = 0.0
+    else:
+        x1 = ws.width
+    return (max(x0, 0), max(y0, 0), min(x1, ws.width), min(y1, ws.height))
+
+
+def overlap(a, b, tol=1e-6) -> bool:
+    return min(a[2], b[2]) - max(a[0], b[0]) > tol and min(a[3], b[3]) - max(a[1], b[1]) > tol
+
+
+def positions(state: State, t: float) -> dict:
+    out = {}
+    for mid, u in state.units.items():
+        mv = state.moves.get(u.move) if u.move else None
+        if mv is not None and mv.started is not None:
+            out[mid] = position_at(PROFILE, mv.path, t - mv.started)
+        else:
+            out[mid] = u.at
+    return out
+
+
+def colliding(mods, state, t, ws):
+    pos = positions(state, t)
+    ids = sorted(pos)
+    for i, a in enumerate(ids):
+        for b in ids[i + 1:]:
+            if overlap(shadow(mods[a], pos[a], ws), shadow(mods[b], pos[b], ws)):
+                return (a, b)
+    return None
+
+
+WS = Workspace(900.0, 700.0, 1.0)
+
+
+# A few fixed small cells (cables on all edges, ownership possible); requests random.
+CELLS = [
+    [Module("a", (100, 100), Edge.SOUTH, (150.0, 200.0)), Module("b", (100, 100), Edge.NORTH, (450.0, 500.0)),
+     Module("c", (100, 100), Edge.EAST, (750.0, 250.0)), Module("d", (100, 100), Edge.WEST, (150.0, 550.0))],
+    [Module("a", (100, 100), Edge.NORTH, (60.0, 600.0)), Module("b", (100, 100), Edge.NORTH, (170.0, 600.0)),
+     Module("c", (100, 100), Edge.NORTH, (280.0, 600.0)), Module("d", (100, 100), Edge.SOUTH, (60.0, 150.0))],
+    [Module("a", (120, 80), Edge.SOUTH, (300.0, 300.0), (10.0, 0.0)), Module("b", (80, 120), Edge.EAST, (800.0, 600.0)),
+     Module("c", (100, 100), Edge.WEST, (100.0, 100.0))],
+]
+ATTRS = [a.value for a in Attribute]
+PROCESSES = ["p1", "p2", "p3"]
+
+
+class SchedulerMachine(RuleBasedStateMachine):
+    @initialize(cell=st.sampled_from(range(len(CELLS))))
+    def start(self, cell):
+        mods = CELLS[cell]
+        assert first_overlap([(m.id, m.shadow(WS), m.cable) for m in mods]) is None
+        self.mods = {m.id: m for m in mods}
+        self.scenario = Scenario(WS, tuple(mods), PROFILE)
+        self.geo = ContourGeometry(WS, self.mods, PROFILE)
+        self.state = initial_state(self.scenario)
+        self.now = 0.0
+        self.events = []
+        self.cycle()
+
+    def cycle(self):
+        step = advance(self.state, self.geo, self.now)
+        self.state = step.state
+        self.events.extend(step.events)
+        for cmd in step.commands:   # commands start motions now
+            mv = self.state.moves[cmd.move]
+            assert mv.started == self.now and mv.path == cmd.path
+
+    @rule(module=st.sampled_from(["a", "b", "c", "d", "a", "b", "c", "zz"]),
+          fx=st.floats(0, 1), fy=st.floats(0, 1), outside=st.integers(0, 15),
+          process=st.sampled_from(PROCESSES),
+          attrs=st.lists(st.sampled_from(ATTRS + ["notify", "acquire", "release", "simple"] * 2 + ["bogus"]),
+                         max_size=2, unique=True))
+    def submit(self, module, fx, fy, outside, process, attrs):
+        """A process asks for a move: mostly legal destinations, sometimes not."""
+        w, h = self.mods[module].size if module in self.mods else (100, 100)
+        x = round(w / 2 + fx * (WS.width - w))
+        y = round(h / 2 + fy * (WS.height - h))
+        if outside == 0:
+            x += WS.width
+        step = submit_request(self.state, Request(process, module, (float(x), float(y)), tuple(attrs)), self.now)
+        self.state = step.state
+        self.events.extend(step.events)
+        self.cycle()
+
+    @rule(dt=st.floats(0.0, 3.0))
+    def wait(self, dt):
+        """Time passes: motions finish (environment) and the daemon cycles at every
+        completion and every tick; shadows are checked at every sample in between."""
+        end = self.now + dt
+        while True:
+            moving = [mv for mv in self.state.moves.values() if mv.started is not None]
+            finish = min((mv.predicted_finish for mv in moving), default=math.inf)
+            nxt = min(end, finish, self.now + TICK)
+            t = self.now
+            while t < nxt:
+                t = min(nxt, t + SAMPLE)
+                clash = colliding(self.mods, self.state, t, WS)
+                assert clash is None, f"shadows of {clash} overlap at t={t}"
+            self.now = nxt
+            for mv in sorted(moving, key=lambda m: m.predicted_finish):
+                if mv.predicted_finish <= self.now:
+                    step = complete_move(self.state, mv.id, mv.predicted_finish)
+                    assert step.enabled
+                    self.state = step.state
+                    self.events.extend(step.events)
+            self.cycle()
+            if self.now >= end:
+                break
+
+    @precondition(lambda self: hasattr(self, "state"))
+    @rule(process=st.sampled_from(PROCESSES))
+    def leave(self, process):
+        step = release_process(self.state, process, self.now)
+        self.state = step.state
+        self.events.extend(step.events)
+        self.cycle()
+
+    # --- invariants (the spec's *Inv) -----------------------------------------
+
+    @invariant()
+    def no_shadows_overlap_now(self):
+        if hasattr(self, "state"):
+            assert colliding(self.mods, self.state, self.now, WS) is None
+
+    @invariant()
+    def moves_in_progress_never_collide(self):
+        """Consistent planning state, part 1: the moves in progress, sampled to
+        their ends, stay clear of each other and of the stationary modules."""
+        if not hasattr(self, "state"):
+            return
+        moving = [mv for mv in self.state.moves.values() if mv.started is not None]
+        if not moving:
+            return
+        horizon = max(mv.predicted_finish for mv in moving)
+        t = self.now
+        while t < horizon:
+            t = min(horizon, t + 4 * SAMPLE)
+            clash = colliding(self.mods, self.state, t, WS)
+            assert clash is None, f"moves in progress collide ({clash}) at t={t}"
+
+    @invariant()
+    def some_committed_move_is_viable(self):
+        """Consistent planning state, part 2 (§3.3): once the moves in progress end,
+        the committed move first in line is free (swept densely, rectangles)."""
+        if not hasattr(self, "state"):
+            return
+        waiting = [mv for mv in self.state.moves.values() if mv.started is None]
+        if not waiting:
+            return
+        first = max(waiting, key=lambda mv: (mv.precedence, -mv.rank))
+        rest = {}
+        for mid, u in self.state.units.items():
+            mv = self.state.moves.get(u.move) if u.move else None
+            rest[mid] = mv.path[-1] if (mv is not None and mv.started is not None) else u.at
+        m = self.mods[first.module]
+        for p, q in zip(first.path, first.path[1:]):
+            n = max(1, math.ceil(math.dist(p, q) / 2.0))
+            for k in range(n + 1):
+                at = (p[0] + (q[0] - p[0]) * k / n, p[1] + (q[1] - p[1]) * k / n)
+                me = shadow(m, at, WS)
+                for mid, pos in rest.items():
+                    if mid != first.module:
+                        assert not overlap(me, shadow(self.mods[mid], pos, WS)), (first, mid)
+
+    @invariant()
+    def owned_modules_move_only_for_their_owner(self):
+        if not hasattr(self, "state"):
+            return
+        for mv in self.state.moves.values():
+            owner = self.state.units[mv.module].owner
+            if owner is not None:
+                assert self.state.requests[mv.request].process == owner, (mv, owner)
+
+    @invariant()
+    def immediate_and_illegal_requests_never_queued(self):
+        if not hasattr(self, "state"):
+            return
+        for e in self.state.requests.values():
+            if e.status is Status.QUEUED:
+                assert not e.has(Attribute.IMMEDIATE)
+                assert e.module in self.mods and e.names == tuple(a.value for a in e.attributes) or \
+                    set(e.names) == {a.value for a in e.attributes}
+                assert self.mods[e.module].fits(WS, e.to)
+
+    @invariant()
+    def no_request_lost(self):
+        """Every request is done, rejected with a reason, planned, or waiting
+        in exactly one queue with an explanation once a cycle has judged it."""
+        if not hasattr(self, "state"):
+            return
+        assert not self.state.inbox
+        for e in self.state.requests.values():
+            queues = [mid for mid, u in self.state.units.items() if e.id in u.owner_queue or e.id in u.others_queue]
+            if e.status is Status.QUEUED:
+                assert queues == [e.module]
+            else:
+                assert queues == []
+            if e.status is Status.REJECTED:
+                assert e.reason
+            if e.status in (Status.COMMITTED, Status.MOVING):
+                assert self.state.units[e.module].move in e.moves
+
+    @invariant()
+    def module_states_as_the_paper_defines(self):
+        if not hasattr(self, "state"):
+            return
+        for mid in self.mods:
+            s = self.state.module_state(mid)
+            u = self.state.units[mid]
+            if s is ModuleState.IDLE:
+                assert u.move is None and not self.state.serviceable(mid)
+
+
+TestScheduler = SchedulerMachine.TestCase
+TestScheduler.settings = settings(max_examples=120, stateful_step_count=30, deadline=None,
+                                  suppress_health_check=[HealthCheck.too_slow])

@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 PYTEST := $(PY) -m pytest
 
-.PHONY: test bench setup clean
+.PHONY: run test spec bench setup clean
 
 setup: $(STAMP)
 
@@ -16,15 +16,24 @@ $(STAMP): requirements.lock pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
+## run: the reference model on the built-in demo cell (summary, Gantt chart, picture in out/)
+run: $(STAMP)
+	$(PY) -m tether.runtime.demo --out out
+
 ## test: the whole fast suite (what CI runs)
 test: $(STAMP)
 	$(PYTEST) -q
+
+## spec: TLC on every configuration in spec/models.json; fails on any difference from the record
+spec: $(STAMP)
+	$(PY) -m tether.runtime.tlc spec/models.json
 
 ## bench: benchmarks, tables and plots under bench/results/ (never pass/fail)
 bench: $(STAMP)
 	@mkdir -p bench/results
 	$(PY) bench/kinematics.py
 	$(PY) bench/plan.py
+	$(PY) bench/schedule.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info

@@ -1,0 +1,600 @@
+------------------------------ MODULE Workcell ------------------------------
+(***************************************************************************)
+(* The motion scheduler of the SMALL workcell (paper §3; DESIGN.md §5, §6). *)
+(*                                                                         *)
+(* Geometry is abstracted to a Width x Height grid of cells: a module's    *)
+(* footprint is one cell, its shadow the footprint plus the strip of cells *)
+(* from it to the module's cable edge.  A path is a sequence of via points *)
+(* (at most three rectilinear segments); the cells it sweeps are the       *)
+(* shadows of every cell on it.  A moving module is at its origin until    *)
+(* its motion completes and occupies its whole swept area meanwhile.       *)
+(*                                                                         *)
+(* The planning operators (Shadow, Swept, PlanPath, DisplacementDestination*)
+(* and the displacement search Visit) are deterministic, so that the grid  *)
+(* geometry of the Python model (tether.model.grid) can mirror them        *)
+(* operator for operator; each says which function mirrors it.            *)
+(*                                                                         *)
+(* Next == Scheduler \/ Environment: the environment submits requests and  *)
+(* finishes motions; the daemon rejects, commits and starts.  Fairness is  *)
+(* on the daemon's actions only; liveness properties assume MotionsFinish. *)
+(*                                                                         *)
+(* Bounds live in the MC*.tla / *.cfg wrappers beside this file.           *)
+(***************************************************************************)
+EXTENDS Integers, Sequences, FiniteSets, TLC
+
+CONSTANTS
+    Width,        \* number of grid columns (x = 0 .. Width-1, east)
+    Height,       \* number of grid rows (y = 0 .. Height-1, north)
+    Module,       \* the modules: small positive integers (their order breaks ties in the displacement search)
+    Cable,        \* Cable[m]: the workcell edge m's umbilical runs to, one of Edge
+    InitPos,      \* InitPos[m]: m's cell in the initial state
+    InitOwner,    \* InitOwner[m]: m's owner in the initial state, or NoProcess
+    Process,      \* the client processes (strings)
+    Request,      \* the potential requests: records [id, process, module, dest, attrs]
+    Ageing,       \* TRUE: the ageing rule (a request passed over most often goes first); FALSE: the paper's pure availability rule
+    Reissue,      \* TRUE: a process may send a request again once it is done or rejected (to exhibit starvation)
+    SkipInProgressCheck \* fault injection for *Bug.cfg: TRUE starts committed moves without the IN_PROGRESS check
+
+Cell == (0 .. Width - 1) \X (0 .. Height - 1)
+Edge == {"south", "north", "east", "west"}
+Attribute == {"simple", "immediate", "notify", "non_disturbing",
+              "acquire", "release", "straight_line"}
+NoProcess == "nobody"
+NoRequest == "none"
+NoCell == <<-1, -1>>
+RequestId == {r.id : r \in Request}
+ReqOf(i) == CHOOSE r \in Request : r.id = i
+Min(S) == CHOOSE x \in S : \A y \in S : x <= y
+Abs(x) == IF x < 0 THEN -x ELSE x
+
+ASSUME /\ Width \in Nat \ {0} /\ Height \in Nat \ {0}
+       /\ Module \subseteq Nat
+       /\ Cable \in [Module -> Edge]
+       /\ InitPos \in [Module -> Cell]
+       /\ InitOwner \in [Module -> Process \cup {NoProcess}]
+       /\ \A r \in Request : /\ r.process \in Process /\ r.module \in Module
+                             /\ r.attrs \subseteq Attribute /\ r.dest \in Int \X Int
+       /\ \A r, q \in Request : r.id = q.id => r = q
+       /\ Ageing \in BOOLEAN /\ Reissue \in BOOLEAN /\ SkipInProgressCheck \in BOOLEAN
+
+-----------------------------------------------------------------------------
+(***************************************************************************)
+(* Geometry (DESIGN.md §1-§3 on the grid).                                 *)
+(*                                                                         *)
+(* A module's frame: "depth" is its distance from its cable edge in cells, *)
+(* "across" the coordinate along that edge.  Retracting (depth decreasing) *)
+(* stays inside the module's own shadow, so it never collides.             *)
+(***************************************************************************)
+
+\* model: grid.depth
+Depth(m, c) ==
+    CASE Cable[m] = "south" -> c[2]
+      [] Cable[m] = "north" -> Height - 1 - c[2]
+      [] Cable[m] = "west"  -> c[1]
+      [] Cable[m] = "east"  -> Width - 1 - c[1]
+
+\* model: grid.across
+Across(m, c) == IF Cable[m] \in {"south", "north"} THEN c[1] ELSE c[2]
+
+\* The cell at (across a, depth d) in m's frame.  model: grid.frame_cell
+FrameCell(m, a, d) ==
+    CASE Cable[m] = "south" -> <<a, d>>
+      [] Cable[m] = "north" -> <<a, Height - 1 - d>>
+      [] Cable[m] = "west"  -> <<d, a>>
+      [] Cable[m] = "east"  -> <<Width - 1 - d, a>>
+
+\* Footprint plus the cable strip to the edge.  model: grid.shadow
+Shadow(m, c) == {FrameCell(m, Across(m, c), d) : d \in 0 .. Depth(m, c)}
+
+Between(i, j) == IF i <= j THEN i .. j ELSE j .. i
+
+\* The cells of the rectilinear segment a -> b.  model: grid.segment_cells
+SegmentCells(a, b) ==
+    IF a[1] = b[1] THEN {<<a[1], y>> : y \in Between(a[2], b[2])}
+                   ELSE {<<x, a[2]>> : x \in Between(a[1], b[1])}
+
+\* model: grid.path_cells
+PathCells(path) ==
+    IF Len(path) = 1 THEN {path[1]}
+    ELSE UNION {SegmentCells(path[i], path[i + 1]) : i \in 1 .. Len(path) - 1}
+
+\* The cells m sweeps along path.  model: grid.swept
+Swept(m, path) == UNION {Shadow(m, c) : c \in PathCells(path)}
+
+\* Candidate paths, in the planner's fixed order (paper §5, DESIGN.md §3).
+\* model: grid.straight_candidates
+StraightCandidates(src, dest) ==
+    IF src = dest THEN << <<src>> >>
+    ELSE IF src[1] = dest[1] \/ src[2] = dest[2] THEN << <<src, dest>> >>
+    ELSE << >>
+
+\* x first, then y first.  model: grid.l_candidates
+LCandidates(src, dest) ==
+    IF src[1] # dest[1] /\ src[2] # dest[2]
+    THEN << <<src, <<dest[1], src[2]>>, dest>>, <<src, <<src[1], dest[2]>>, dest>> >>
+    ELSE << >>
+
+\* Retract along the own cable to depth r, across, extend; r from just
+\* below the shallower end down to the cable edge (least retraction first).
+\* model: grid.retract_candidates
+RetractCandidates(m, src, dest) ==
+    LET a1 == Across(m, src)
+        a2 == Across(m, dest)
+        k == IF Depth(m, src) < Depth(m, dest) THEN Depth(m, src) ELSE Depth(m, dest)
+    IN IF a1 = a2 THEN << >>
+       ELSE [i \in 1 .. k |-> <<src, FrameCell(m, a1, k - i), FrameCell(m, a2, k - i), dest>>]
+
+\* model: grid.candidates
+Candidates(m, src, dest, straight) ==
+    IF straight THEN StraightCandidates(src, dest)
+    ELSE StraightCandidates(src, dest) \o LCandidates(src, dest)
+           \o RetractCandidates(m, src, dest)
+
+\* The first candidate whose swept cells avoid blocked, or << >> when none.
+\* blocked: the cells the other modules occupy in the chosen perspective.
+\* model: grid.plan_path
+PlanPath(m, src, dest, blocked, straight) ==
+    LET cand == Candidates(m, src, dest, straight)
+        free == {i \in DOMAIN cand : Swept(m, cand[i]) \cap blocked = {}}
+    IN IF free = {} THEN << >> ELSE cand[Min(free)]
+
+\* Ranking of displacement destinations: nearest (Manhattan) first, then
+\* smaller x, then smaller y.  model: grid.displacement_key
+DisplacementKey(from, c) ==
+    (Abs(c[1] - from[1]) + Abs(c[2] - from[2])) * 10000 + c[1] * 100 + c[2]
+
+\* Where to displace module o: the best-ranked cell whose shadow avoids the
+\* reserved cells and every other module as placed in at; NoCell if none.
+\* model: grid.displacement_destination
+DisplacementDestination(o, from, at, reserved) ==
+    LET taken == reserved \cup UNION {Shadow(n, at[n]) : n \in Module \ {o}}
+        ok == {c \in Cell : Shadow(o, c) \cap taken = {}}
+    IN IF ok = {} THEN NoCell
+       ELSE CHOOSE c \in ok : \A c2 \in ok : DisplacementKey(from, c) <= DisplacementKey(from, c2)
+
+RECURSIVE SortedSeq(_)
+SortedSeq(S) == IF S = {} THEN << >> ELSE <<Min(S)>> \o SortedSeq(S \ {Min(S)})
+
+-----------------------------------------------------------------------------
+VARIABLES
+    modulePos,    \* modulePos[m]: m's cell; while m moves, its origin (it jumps to the destination on completion)
+    moduleOwner,  \* moduleOwner[m]: the process owning m, or NoProcess (§3.1 ownership request/release)
+    movePath,     \* movePath[m]: via points of m's planned (committed or moving) move, from modulePos[m]; << >> when none
+    moveStarted,  \* moveStarted[m]: TRUE while m's planned move is in progress (m is MOVING)
+    movePrec,     \* movePrec[m]: precedence of m's planned move (§3.3.2); 0 when none
+    moveRequest,  \* moveRequest[m]: id of the request m's planned move serves (its own, or the one it is displaced for); NoRequest
+    ownerQueue,   \* ownerQueue[m]: ids of the owner's queued requests for m (§3.2)
+    othersQueue,  \* othersQueue[m]: ids of the other processes' queued requests for m (§3.2)
+    requestState, \* requestState[i]: "new" (not sent), "illegal" / "arrived" (sent, illegal resp. immediate, awaiting the daemon, never queued), "queued", "committed", "done", "rejected"
+    precIndex,    \* the global precedence index (§3.3.2): precedence of the last committed request; back to 0 when nothing is planned
+    notified,     \* ids of the requests whose process has been notified of completion (§3.1 notify)
+    requestAge    \* requestAge[i]: requests for the same module committed while i waited (always 0 unless Ageing)
+
+vars == <<modulePos, moduleOwner, movePath, moveStarted, movePrec, moveRequest,
+          ownerQueue, othersQueue, requestState, precIndex, notified, requestAge>>
+
+-----------------------------------------------------------------------------
+(***************************************************************************)
+(* Module states and perspectives (§3.2).                                  *)
+(***************************************************************************)
+Planned(m)   == movePath[m] # << >>
+Moving(m)    == moveStarted[m]
+Committed(m) == Planned(m) /\ ~moveStarted[m]
+Dest(m)      == movePath[m][Len(movePath[m])]
+
+\* The queue the daemon services: the owner's while m is owned (§3.2).
+ServicedQueue(m) == IF moduleOwner[m] = NoProcess THEN othersQueue[m] ELSE ownerQueue[m]
+
+\* model: scheduler.module_state
+ModuleState(m) ==
+    IF Moving(m) THEN "MOVING"
+    ELSE IF Committed(m) THEN "COMMITTED"
+    ELSE IF ServicedQueue(m) # {} THEN "WAITING"
+    ELSE "IDLE"
+
+\* The cells obstacle module n occupies in each perspective.
+\* STATIC: moving and committed modules at their destinations.
+StaticPos(n) == IF Planned(n) THEN Dest(n) ELSE modulePos[n]
+StaticArea(n) == Shadow(n, StaticPos(n))
+\* COMMITTED: moving and committed modules sweep their whole path.
+CommittedArea(n) == IF Planned(n) THEN Swept(n, movePath[n]) ELSE Shadow(n, modulePos[n])
+\* IN_PROGRESS for a move of precedence prec: moving modules and committed
+\* ones of higher precedence sweep their path; the rest are where they are.
+InProgressArea(n, prec) ==
+    IF Moving(n) \/ (Committed(n) /\ movePrec[n] > prec)
+    THEN Swept(n, movePath[n]) ELSE Shadow(n, modulePos[n])
+
+\* model: scheduler.placements (perspective STATIC / COMMITTED / IN_PROGRESS)
+StaticBlocked(m)    == UNION {StaticArea(n) : n \in Module \ {m}}
+CommittedBlocked(m) == UNION {CommittedArea(n) : n \in Module \ {m}}
+InProgressBlocked(m, prec) == UNION {InProgressArea(n, prec) : n \in Module \ {m}}
+
+-----------------------------------------------------------------------------
+(***************************************************************************)
+(* The displacement search of §3.3.1 step 3: depth first, no backtracking. *)
+(*                                                                         *)
+(* The search state s records: ok; moves, the post-order sequence of       *)
+(* <<module, path>>; at, where each module is represented (the STATIC      *)
+(* perspective, visited modules at their new destinations once their node  *)
+(* is done); visited, the modules in the tree; reserved, the cells swept by *)
+(* the paths of the tree so far, which no displacement destination may    *)
+(* touch.  A free module (displaceable: no planned move, not owned by      *)
+(* another process; not yet in the tree) is ignored when planning a node's *)
+(* path; the free modules that path then hits are its children, displaced *)
+(* in module order to destinations chosen by DisplacementDestination.      *)
+(***************************************************************************)
+Displaceable(n, p) == ~Planned(n) /\ moduleOwner[n] \in {NoProcess, p}
+
+InitSearch == [ok |-> TRUE, moves |-> << >>, at |-> [n \in Module |-> StaticPos(n)],
+               visited |-> {}, reserved |-> {}]
+
+RECURSIVE Visit(_, _, _, _, _), VisitAll(_, _, _)
+
+\* Node: module k must reach d for process p.  model: commitment.visit
+Visit(k, d, p, straight, s) ==
+    LET s1 == [s EXCEPT !.visited = @ \cup {k}]
+        Free(n) == n \notin s1.visited /\ Displaceable(n, p)
+        fixed == {n \in Module \ {k} : ~Free(n)}
+        path == PlanPath(k, modulePos[k], d, UNION {Shadow(n, s1.at[n]) : n \in fixed}, straight)
+        sw == Swept(k, path)
+        obstructing == {n \in Module \ {k} : Free(n) /\ Shadow(n, s1.at[n]) \cap sw # {}}
+        s2 == VisitAll(SortedSeq(obstructing), p, [s1 EXCEPT !.reserved = @ \cup sw])
+    IN IF path = << >> THEN [s1 EXCEPT !.ok = FALSE]
+       ELSE IF ~s2.ok THEN s2
+       ELSE [s2 EXCEPT !.moves = Append(@, <<k, path>>), !.at[k] = d]
+
+\* Children, one after the other; the first failure fails the search.
+\* model: commitment.visit_all
+VisitAll(seq, p, s) ==
+    IF seq = << >> \/ ~s.ok THEN s
+    ELSE LET o == Head(seq)
+             dd == DisplacementDestination(o, modulePos[o], s.at, s.reserved)
+         IN IF o \in s.visited THEN VisitAll(Tail(seq), p, s)
+            ELSE IF dd = NoCell THEN [s EXCEPT !.ok = FALSE]
+            ELSE VisitAll(Tail(seq), p, Visit(o, dd, p, FALSE, s))
+
+-----------------------------------------------------------------------------
+(***************************************************************************)
+(* Requests (§3.1, §3.2).                                                  *)
+(***************************************************************************)
+Straight(r) == "straight_line" \in r.attrs
+
+PendingAcquire(p, m) ==
+    \E q \in Request : /\ q.process = p /\ q.module = m /\ "acquire" \in q.attrs
+                       /\ requestState[q.id] \in {"queued", "committed"}
+
+\* Illegal requests are discarded, never queued (§3.2, DESIGN.md §5).
+\* model: scheduler.illegal
+Illegal(r) ==
+    \/ r.dest \notin Cell
+    \/ {"acquire", "release"} \subseteq r.attrs
+    \/ /\ "release" \in r.attrs
+       /\ moduleOwner[r.module] # r.process
+       /\ ~PendingAcquire(r.process, r.module)
+
+\* The daemon may consider r now: its module has no planned move and r is
+\* in the queue being serviced, or r is an immediate request just arrived
+\* for a module its process may move.
+Eligible(r) ==
+    /\ ~Planned(r.module)
+    /\ \/ requestState[r.id] = "queued" /\ r.id \in ServicedQueue(r.module)
+       \/ requestState[r.id] = "arrived" /\ moduleOwner[r.module] \in {NoProcess, r.process}
+
+\* §3.3.1 step 1: a path in the COMMITTED perspective.
+Step1Path(r) == PlanPath(r.module, modulePos[r.module], r.dest, CommittedBlocked(r.module), Straight(r))
+\* §3.3.1 step 2: a path in the STATIC perspective.
+Step2Path(r) == PlanPath(r.module, modulePos[r.module], r.dest, StaticBlocked(r.module), Straight(r))
+\* §3.3.1 step 3: the displacement search (not for non_disturbing requests).
+\* model: commitment.find_commitment
+Cascade(r) == Visit(r.module, r.dest, r.process, Straight(r), InitSearch)
+MayDisplace(r) == "non_disturbing" \notin r.attrs
+
+\* r can be committed now under the pure availability rule (§3.2).
+Available(r) ==
+    /\ Eligible(r)
+    /\ \/ Step1Path(r) # << >>
+       \/ /\ requestState[r.id] = "queued"
+          /\ \/ Step2Path(r) # << >>
+             \/ MayDisplace(r) /\ Cascade(r).ok
+
+\* Ageing (option): among the available queued requests for a module, one
+\* passed over most often goes first.
+AgedFirst(r) ==
+    \A q \in Request :
+        (/\ q.module = r.module /\ q.id # r.id
+         /\ requestState[q.id] = "queued" /\ Available(q))
+        => requestAge[q.id] <= requestAge[r.id]
+
+-----------------------------------------------------------------------------
+(***************************************************************************)
+(* Environment.                                                            *)
+(***************************************************************************)
+
+\* A process sends request r (§3.1); a legal non-immediate request joins
+\* the owner queue if its process owns the module, else the others queue
+\* (§3.2); illegal and immediate ones await the daemon's verdict unqueued.
+\* model: scheduler.submit_request
+SubmitRequest(r) ==
+    /\ \/ requestState[r.id] = "new"
+       \/ Reissue /\ requestState[r.id] \in {"done", "rejected"}
+    /\ LET m == r.module IN
+       CASE Illegal(r) ->
+              /\ requestState' = [requestState EXCEPT ![r.id] = "illegal"]
+              /\ UNCHANGED <<ownerQueue, othersQueue>>
+         [] "immediate" \in r.attrs ->
+              /\ requestState' = [requestState EXCEPT ![r.id] = "arrived"]
+              /\ UNCHANGED <<ownerQueue, othersQueue>>
+         [] moduleOwner[m] = r.process ->
+              /\ requestState' = [requestState EXCEPT ![r.id] = "queued"]
+              /\ ownerQueue' = [ownerQueue EXCEPT ![m] = @ \cup {r.id}]
+              /\ UNCHANGED othersQueue
+         [] OTHER ->
+              /\ requestState' = [requestState EXCEPT ![r.id] = "queued"]
+              /\ othersQueue' = [othersQueue EXCEPT ![m] = @ \cup {r.id}]
+              /\ UNCHANGED ownerQueue
+    /\ notified' = notified \ {r.id}
+    /\ UNCHANGED <<modulePos, moduleOwner, movePath, moveStarted, movePrec,
+                   moveRequest, precIndex, requestAge>>
+
+\* A motion finishes (§3.3): module m arrives at its destination.  If the
+\* move was m's own request, that request is done: its process acquires or
+\* releases m as asked (on release the owner queue joins the others queue,
+\* on acquisition the new owner's waiting requests join the owner queue,
+\* §3.2) and is notified if it asked to be (§3.1).
+\* model: scheduler.complete_move
+CompleteMove(m) ==
+    /\ Moving(m)
+    /\ LET i == moveRequest[m]
+           r == ReqOf(i)
+           own == r.module = m
+           owner2 == IF own /\ "acquire" \in r.attrs THEN r.process
+                     ELSE IF own /\ "release" \in r.attrs /\ moduleOwner[m] = r.process
+                     THEN NoProcess
+                     ELSE moduleOwner[m]
+           released == owner2 = NoProcess /\ moduleOwner[m] # NoProcess
+           acquired == owner2 # NoProcess /\ owner2 # moduleOwner[m]
+           mine == {q \in othersQueue[m] : ReqOf(q).process = owner2}
+       IN /\ modulePos' = [modulePos EXCEPT ![m] = Dest(m)]
+          /\ moduleOwner' = [moduleOwner EXCEPT ![m] = owner2]
+          /\ ownerQueue' = IF released THEN [ownerQueue EXCEPT ![m] = {}]
+                           ELSE IF acquired THEN [ownerQueue EXCEPT ![m] = @ \cup mine]
+                           ELSE ownerQueue
+          /\ othersQueue' = IF released THEN [othersQueue EXCEPT ![m] = @ \cup ownerQueue[m]]
+                            ELSE IF acquired THEN [othersQueue EXCEPT ![m] = @ \ mine]
+                            ELSE othersQueue
+          /\ requestState' = IF own THEN [requestState EXCEPT ![i] = "done"] ELSE requestState
+          /\ notified' = IF own /\ "notify" \in r.attrs THEN notified \cup {i} ELSE notified
+    /\ movePath' = [movePath EXCEPT ![m] = << >>]
+    /\ moveStarted' = [moveStarted EXCEPT ![m] = FALSE]
+    /\ movePrec' = [movePrec EXCEPT ![m] = 0]
+    /\ moveRequest' = [moveRequest EXCEPT ![m] = NoRequest]
+    \* Precedences are compared only among planned moves: with none left the
+    \* index may start afresh (this keeps Reissue models finite).
+    /\ precIndex' = IF \A n \in Module \ {m} : ~Planned(n) THEN 0 ELSE precIndex
+    /\ UNCHANGED requestAge
+
+-----------------------------------------------------------------------------
+(***************************************************************************)
+(* Scheduler (the daemon).                                                 *)
+(***************************************************************************)
+
+\* The daemon discards a request that arrived illegal, or an immediate one
+\* that cannot start now (§3.1 Immediate, §3.2); it is never queued.
+\* model: scheduler.reject_request
+RejectRequest(r) ==
+    /\ \/ requestState[r.id] = "illegal"
+       \/ requestState[r.id] = "arrived" /\ ~(Eligible(r) /\ Step1Path(r) # << >>)
+    /\ requestState' = [requestState EXCEPT ![r.id] = "rejected"]
+    /\ UNCHANGED <<modulePos, moduleOwner, movePath, moveStarted, movePrec,
+                   moveRequest, ownerQueue, othersQueue, precIndex, notified, requestAge>>
+
+\* The daemon turns request r into committed moves (§3.3.1), trying in turn:
+\* step 1, a path in the COMMITTED perspective: commit it and start it now;
+\* step 2, a path in the STATIC perspective: commit it;
+\* step 3 (not non_disturbing), the displacement search: commit all the
+\* moves of the tree.  All get the next precedence (the index decrements,
+\* §3.3.2).  Immediate requests only take step 1.
+\* model: scheduler.commit_move
+CommitMove(r) ==
+    /\ Eligible(r)
+    /\ requestState' = [requestState EXCEPT ![r.id] = "committed"]
+    /\ Available(r)
+    /\ (Ageing /\ requestState[r.id] = "queued") => AgedFirst(r)
+    /\ LET m == r.module
+           prec == precIndex - 1
+           p1 == Step1Path(r)
+           p2 == Step2Path(r)
+           moves == IF p1 # << >> THEN << <<m, p1>> >>
+                    ELSE IF p2 # << >> THEN << <<m, p2>> >>
+                    ELSE Cascade(r).moves
+           M == {moves[j][1] : j \in DOMAIN moves}
+           PathOf(k) == moves[CHOOSE j \in DOMAIN moves : moves[j][1] = k][2]
+       IN /\ movePath' = [k \in Module |-> IF k \in M THEN PathOf(k) ELSE movePath[k]]
+          /\ moveStarted' = [moveStarted EXCEPT ![m] = (p1 # << >>)]
+          /\ movePrec' = [k \in Module |-> IF k \in M THEN prec ELSE movePrec[k]]
+          /\ moveRequest' = [k \in Module |-> IF k \in M THEN r.id ELSE moveRequest[k]]
+          /\ precIndex' = prec
+          /\ ownerQueue' = [ownerQueue EXCEPT ![m] = @ \ {r.id}]
+          /\ othersQueue' = [othersQueue EXCEPT ![m] = @ \ {r.id}]
+          /\ requestAge' =
+               IF Ageing
+               THEN [i \in RequestId |->
+                       IF i = r.id THEN 0
+                       ELSE IF requestState[i] = "queued" /\ ReqOf(i).module = m
+                       THEN requestAge[i] + 1 ELSE requestAge[i]]
+               ELSE requestAge
+    /\ UNCHANGED <<modulePos, moduleOwner, notified>>
+
+\* The daemon starts m's committed move when its path is free in the
+\* IN_PROGRESS perspective of its precedence (§3.3.2).
+\* model: scheduler.start_move
+StartMove(m) ==
+    /\ Committed(m)
+    /\ SkipInProgressCheck \/ Swept(m, movePath[m]) \cap InProgressBlocked(m, movePrec[m]) = {}
+    /\ moveStarted' = [moveStarted EXCEPT ![m] = TRUE]
+    /\ UNCHANGED <<modulePos, moduleOwner, movePath, movePrec, moveRequest,
+                   ownerQueue, othersQueue, requestState, precIndex, notified, requestAge>>
+
+-----------------------------------------------------------------------------
+Init ==
+    /\ modulePos = InitPos
+    /\ moduleOwner = InitOwner
+    /\ movePath = [m \in Module |-> << >>]
+    /\ moveStarted = [m \in Module |-> FALSE]
+    /\ movePrec = [m \in Module |-> 0]
+    /\ moveRequest = [m \in Module |-> NoRequest]
+    /\ ownerQueue = [m \in Module |-> {}]
+    /\ othersQueue = [m \in Module |-> {}]
+    /\ requestState = [i \in RequestId |-> "new"]
+    /\ precIndex = 0
+    /\ notified = {}
+    /\ requestAge = [i \in RequestId |-> 0]
+
+Scheduler ==
+    \/ \E r \in Request : RejectRequest(r)
+    \/ \E r \in Request : CommitMove(r)
+    \/ \E m \in Module : StartMove(m)
+
+Environment ==
+    \/ \E r \in Request : SubmitRequest(r)
+    \/ \E m \in Module : CompleteMove(m)
+
+Next == Scheduler \/ Environment
+
+\* The daemon's control cycle looks at every module (§3.3): weak fairness
+\* per module for commitment, and on starting and rejecting.
+CommitFor(m) == \E r \in Request : r.module = m /\ CommitMove(r)
+
+\* ENABLED <<CommitFor(m)>>_vars computed by hand (CommitMove always
+\* changes requestState), so that WF_vars(CommitFor(m)) can be written out
+\* as <>[]CanCommit(m) => []<><<CommitFor(m)>>_vars: TLC 2.15 evaluates
+\* ENABLED of this action five times slower than the predicate.
+CanCommit(m) ==
+    \E r \in Request :
+        /\ r.module = m /\ Available(r)
+        /\ (Ageing /\ requestState[r.id] = "queued") => AgedFirst(r)
+
+Fairness ==
+    /\ \A m \in Module : <>[]CanCommit(m) => []<><<CommitFor(m)>>_vars
+    /\ \A m \in Module : WF_vars(StartMove(m))
+    /\ WF_vars(\E r \in Request : RejectRequest(r))
+
+Spec == Init /\ [][Next]_vars /\ Fairness
+
+-----------------------------------------------------------------------------
+(***************************************************************************)
+(* Invariants.                                                             *)
+(***************************************************************************)
+Path == Seq(Cell)
+
+TypeOK ==
+    /\ modulePos \in [Module -> Cell]
+    /\ moduleOwner \in [Module -> Process \cup {NoProcess}]
+    /\ movePath \in [Module -> Path]
+    /\ moveStarted \in [Module -> BOOLEAN]
+    /\ movePrec \in [Module -> Int]
+    /\ moveRequest \in [Module -> RequestId \cup {NoRequest}]
+    /\ ownerQueue \in [Module -> SUBSET RequestId]
+    /\ othersQueue \in [Module -> SUBSET RequestId]
+    /\ requestState \in [RequestId -> {"new", "illegal", "arrived", "queued",
+                                       "committed", "done", "rejected"}]
+    /\ precIndex \in Int /\ precIndex <= 0
+    /\ notified \subseteq RequestId
+    /\ requestAge \in [RequestId -> Nat]
+    /\ \A m \in Module : ModuleState(m) \in {"MOVING", "COMMITTED", "WAITING", "IDLE"}
+TypeOKInv == TypeOK
+
+\* The cells m occupies right now.
+Occupied(m) == IF Moving(m) THEN Swept(m, movePath[m]) ELSE Shadow(m, modulePos[m])
+
+\* No two shadows overlap, moving modules counted by their swept cells.
+NoOverlapInv ==
+    \A m, n \in Module : m < n => Occupied(m) \cap Occupied(n) = {}
+
+\* Where n will be once the moves in progress end.
+AfterArea(n) == IF Moving(n) THEN Shadow(n, Dest(n)) ELSE Shadow(n, modulePos[n])
+\* A committed move is viable: collision-free once the moves in progress end.
+Viable(m) == Swept(m, movePath[m]) \cap UNION {AfterArea(n) : n \in Module \ {m}} = {}
+
+\* Consistent planning state (§3.3): the planned moves are compatible.
+ConsistentInv ==
+    /\ NoOverlapInv
+    /\ (\E m \in Module : Committed(m)) => \E m \in Module : Committed(m) /\ Viable(m)
+    /\ \A m \in Module : Planned(m) => movePath[m][1] = modulePos[m]
+
+\* In the STATIC perspective nobody overlaps: every destination is free.
+StaticInv ==
+    \A m, n \in Module : m < n => StaticArea(m) \cap StaticArea(n) = {}
+
+\* An owned module moves only for its owner; it is never displaced for
+\* another process; only the owner's requests are in its owner queue.
+OwnershipInv ==
+    \A m \in Module :
+        /\ moduleOwner[m] # NoProcess /\ Planned(m)
+             => ReqOf(moveRequest[m]).process = moduleOwner[m]
+        /\ \A i \in ownerQueue[m] : ReqOf(i).process = moduleOwner[m]
+        /\ moduleOwner[m] = NoProcess => ownerQueue[m] = {}
+
+\* Immediate and illegal requests are never queued.
+NeverQueuedInv ==
+    \A m \in Module : \A i \in ownerQueue[m] \cup othersQueue[m] :
+        LET r == ReqOf(i) IN
+        /\ "immediate" \notin r.attrs
+        /\ r.dest \in Cell
+        /\ ~({"acquire", "release"} \subseteq r.attrs)
+
+\* Queue discipline: a queued request is in exactly one queue, its module's;
+\* a committed request is being served by its module's planned move; every
+\* planned move serves a committed request and shares its precedence.
+QueueInv ==
+    /\ \A i \in RequestId :
+         LET m == ReqOf(i).module IN
+         /\ requestState[i] = "queued" <=> i \in ownerQueue[m] \cup othersQueue[m]
+         /\ ownerQueue[m] \cap othersQueue[m] = {}
+         /\ requestState[i] = "committed" <=> (Planned(m) /\ moveRequest[m] = i)
+    /\ \A m \in Module : \A i \in ownerQueue[m] \cup othersQueue[m] : ReqOf(i).module = m
+    /\ \A m \in Module :
+         Planned(m) => /\ requestState[moveRequest[m]] = "committed"
+                       /\ movePrec[m] < 0 /\ movePrec[m] >= precIndex
+                       /\ \A n \in Module : moveRequest[n] = moveRequest[m] => movePrec[n] = movePrec[m]
+
+\* Meant to fail: shows that a displacement cascade of three moves (a
+\* module displaced to clear the way for a displaced module) is reachable.
+DebugNoCascadeInv ==
+    \A i \in RequestId : Cardinality({m \in Module : Planned(m) /\ moveRequest[m] = i}) < 3
+
+-----------------------------------------------------------------------------
+(***************************************************************************)
+(* Refinement and liveness.                                                *)
+(***************************************************************************)
+AW == INSTANCE AbstractWorkcell WITH
+        Module <- Module, Process <- Process, NoProcess <- NoProcess,
+        Cell <- Cell, Shadow <- Shadow,
+        modulePos <- modulePos, moduleOwner <- moduleOwner,
+        inMotion <- [m \in Module |-> IF Moving(m) THEN Swept(m, movePath[m]) ELSE {}],
+        moveFor <- [m \in Module |-> IF Planned(m) THEN ReqOf(moveRequest[m]).process
+                                                  ELSE NoProcess]
+
+AbstractSpecProp == AW!Spec
+
+\* The environment's part, assumed by the liveness properties: a motion
+\* in progress eventually finishes.
+MotionsFinish == \A m \in Module : WF_vars(CompleteMove(m))
+
+\* Every committed move completes.
+CompletesProp == MotionsFinish => AW!CompletesProp
+
+\* Every request that can be satisfied is eventually served: one that is
+\* available infinitely often does not stay queued for ever.
+ServedProp ==
+    MotionsFinish =>
+        \A r \in Request : []<>Available(r) => []<>(requestState[r.id] # "queued")
+
+\* Meant to fail: the same promise under the paper's pure availability rule
+\* (Ageing = FALSE), which §3.2 admits does not guarantee equal access.
+\* MCFairDebug.cfg, TLC's lasso: r1 and r1b (p1) and r2 (p2), all for
+\* module 1, arrive; the daemon commits r1b (module 1 to where it stands),
+\* it starts and completes, p1 sends r1b again, and so on for ever, while
+\* r2 stays queued although it is available every time module 1 stops.
+DebugServedProp == ServedProp
+=============================================================================

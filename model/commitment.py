@@ -54,7 +54,7 @@ def find_commitment(state: State, geo: Geometry, rid: str, now: float) -> Commit
         return Commitment(((e.module, second.path),), start_now=False, step=2)
     if e.has(Attribute.NON_DISTURBING) or second.status is PlanStatus.OUTSIDE:
         return Blocked(second.reason or "no path", second.blockers)
-    return _Cascade(state, geo, e, static).run(straight)
+    return _Cascade(state, geo, e, static).run(straight, second)
 
 
 def _without(pl: dict[str, Placement], mid: str) -> dict[str, Placement]:
@@ -70,8 +70,8 @@ class _Cascade:
         self.done: dict[str, Point] = {}
         self.chain: list[tuple[str, tuple[Point, ...]]] = []
 
-    def run(self, straight: bool) -> Commitment | Blocked:
-        path = self.visit(self.entry.module, self.entry.to, [], straight)
+    def run(self, straight: bool, direct) -> Commitment | Blocked:
+        path = self.visit(self.entry.module, self.entry.to, [], straight, direct)
         if isinstance(path, Blocked):
             return path
         self.chain.append((self.entry.module, path))
@@ -87,10 +87,11 @@ class _Cascade:
                 and (u.owner is None or u.owner == self.entry.process))
 
     def visit(self, mid: str, goal: Point, ancestors: list[tuple[str, Sweep]],
-              straight: bool) -> tuple[Point, ...] | Blocked:
+              straight: bool, direct=None) -> tuple[Point, ...] | Blocked:
         geo, at = self.geo, self.state.units[mid].at
         world = self.world(mid)
-        direct = geo.plan(mid, at, goal, world, straight)
+        if direct is None:  # the root's was planned already (step 2, same world)
+            direct = geo.plan(mid, at, goal, world, straight)
         if direct.found:
             return direct.path
         relaxed = {k: v for k, v in world.items() if not self.displaceable(k)}

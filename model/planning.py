@@ -12,7 +12,7 @@ them with a grid geometry that mirrors the TLA+ specification.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 from tether.model.contour import EPS
@@ -22,6 +22,7 @@ from tether.model.planner import Plan, plan
 from tether.model.world import Module, Point, Workspace
 
 Placements = Mapping[str, Placement]
+_MEMO_SIZE = 256
 
 
 class Geometry(Protocol):
@@ -49,13 +50,29 @@ class Geometry(Protocol):
 
 @dataclass(frozen=True, slots=True)
 class ContourGeometry:
-    """Geometry by obstacle contours (§4): exact, O(n log n) per question."""
+    """Geometry by obstacle contours (§4): exact, O(n log n) per question.
+
+    Views are memoised by (module, placements): the scheduler asks several
+    questions of one world in a row (plan, then which modules a path hits,
+    then the same again on the next control cycle while nothing changed).
+    The memo is a pure function's cache: same question, same answer.
+    """
 
     workspace: Workspace
     modules: Mapping[str, Module]
     profile: Profile
+    _memo: dict = field(default_factory=dict, repr=False, compare=False)
 
     def _view(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> View:
+        key = (module, frozenset(placements.items()), tuple(extra))
+        found = self._memo.get(key)
+        if found is None:
+            if len(self._memo) >= _MEMO_SIZE:
+                self._memo.clear()
+            found = self._memo[key] = self._build(module, placements, extra)
+        return found
+
+    def _build(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]]) -> View:
         mods = self.modules
         obstacles = [Obstacle(mods[mid], pl) for mid, pl in placements.items() if mid != module]
         obstacles.extend(Obstacle(mods[mid], sw) for mid, sw in extra if mid != module)

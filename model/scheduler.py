@@ -166,10 +166,26 @@ def disabled(state: State, why: str) -> Step:
     return Step(state, enabled=False, why=why)
 
 
+WORLD = ""  # the request id of motions already under way when the scheduler starts
+
+
 def initial_state(scenario: Scenario) -> State:
-    """The scheduler's state for a scenario's world at time 0 (all modules at rest)."""
-    units = {m.id: Unit(m.id, m.at) for m in scenario.modules}
-    return State(units=units, requests={}, moves={}, profile=scenario.profile)
+    """The scheduler's state for a scenario's world at time 0.
+
+    A module given with the rest of a path is moving: it gets a move in
+    progress since time 0, ahead of every request (precedence 0), which
+    belongs to no request (``WORLD``).
+    """
+    units, moves = {}, {}
+    for m in scenario.modules:
+        if m.path is None:
+            units[m.id] = Unit(m.id, m.at)
+            continue
+        vid = f"v0-{m.id}"
+        t = path_time(scenario.profile, m.path)
+        moves[vid] = Move(vid, WORLD, m.id, m.path, 0, 0, 0.0, t, started=0.0)
+        units[m.id] = Unit(m.id, m.at, move=vid)
+    return State(units=units, requests={}, moves=moves, profile=scenario.profile)
 
 
 # --- perspectives (§3.2) -----------------------------------------------------
@@ -342,8 +358,8 @@ def start_move(state: State, vid: str, free: bool, now: float) -> Step:
     t = path_time(state.profile, mv.path)
     moves = {**state.moves, vid: replace(mv, started=now, predicted_start=now, predicted_finish=now + t)}
     requests = dict(state.requests)
-    e = requests[mv.request]
-    if e.module == mv.module and e.status is Status.COMMITTED:
+    e = requests.get(mv.request)
+    if e is not None and e.module == mv.module and e.status is Status.COMMITTED:
         requests[e.id] = replace(e, status=Status.MOVING)
     new = replace(state, moves=moves, requests=requests)
     return Step(new, (Start(now, vid, mv.module),), (Execute(mv.module, vid, mv.path),))
@@ -360,8 +376,11 @@ def complete_move(state: State, vid: str, now: float) -> Step:
     u = replace(units[mv.module], at=mv.path[-1], move=None)
     moves = {k: v for k, v in state.moves.items() if k != vid}
     requests = dict(state.requests)
-    e = requests[mv.request]
+    e = requests.get(mv.request)
     events: list[Event] = []
+    if e is None:  # a motion the world was already making
+        units[mv.module] = u
+        return Step(replace(state, units=units, moves=moves), (Complete(now, vid, mv.module, mv.path[-1], u.owner),))
     if e.module == mv.module:
         if e.has(Attribute.ACQUIRE):
             # The new owner's own requests for the module move to its owner queue.

@@ -38,6 +38,8 @@ def simulate(scenario: Scenario, tick: float = TICK) -> Run:
     clock = ManualClock()
     sim = SimulatedController({m.id: m.at for m in scenario.modules}, clock)
     state = initial_state(scenario)
+    for mv in state.moves.values():  # motions under way at time 0
+        sim.execute(mv.module, list(mv.path), scenario.profile)
     events: list[Event] = []
     for request in scenario.requests:
         step = submit_request(state, request, 0.0)

@@ -1,0 +1,128 @@
+"""Scheduler benchmarks (issue 4): commit-decision latency and throughput.
+
+- Latency: every commit decision (the three steps of §3.3.1, cascades
+  included) timed while random workloads run to completion on the
+  simulator, n = 8 .. 128 at constant density; p50 / p99 and the growth
+  exponent (the paper's bound is n^3).
+- Throughput: the 8-module demo cell with many requests from three
+  processes: makespan against the lower bound (the busiest module's own
+  minimum move times back to back) and against a serial controller (every
+  move one after another); a Gantt chart of the schedule.
+Ratios are against baselines from the same run, so they compare across machines.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import random
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(__file__))
+
+from workloads import PITCH, cell  # noqa: E402
+
+import tether.model.policy as policy  # noqa: E402
+from tether.model.scenario import load_scenario  # noqa: E402
+from tether.runtime import demo  # noqa: E402
+from tether.runtime.schedule import simulate  # noqa: E402
+
+RESULTS = os.path.join(os.path.dirname(__file__), "results")
+
+
+def workload(n: int, seed: int, per_module: int = 2) -> dict:
+    rng = random.Random(seed)
+    doc = cell(n, seed, moving_share=0.0)
+    side = doc["workspace"]["width"]
+    reqs = []
+    for _ in range(per_module * n):
+        m = rng.choice(doc["modules"])
+        x, y = m["at"]
+        shift = rng.uniform(-0.6, 0.6) * PITCH
+        reach = rng.uniform(60, side * 0.45)
+        if m["cable"] == "south":
+            to = [x + shift, reach]
+        elif m["cable"] == "north":
+            to = [x + shift, side - reach]
+        elif m["cable"] == "west":
+            to = [reach, y + shift]
+        else:
+            to = [side - reach, y + shift]
+        to = [min(side - 60, max(60, to[0])), min(side - 60, max(60, to[1]))]
+        reqs.append({"process": rng.choice(["p1", "p2", "p3"]), "module": m["id"], "to": to,
+                     "attributes": rng.choice([[], [], ["notify"], ["non_disturbing"]])})
+    doc["requests"] = reqs
+    return doc
+
+
+def timed_decisions(doc: dict) -> tuple[list[float], object]:
+    samples: list[float] = []
+    real = policy.find_commitment
+
+    def timed(*args, **kw):
+        t0 = time.perf_counter()
+        out = real(*args, **kw)
+        samples.append(time.perf_counter() - t0)
+        return out
+
+    policy.find_commitment = timed
+    try:
+        run = simulate(load_scenario(doc))
+    finally:
+        policy.find_commitment = real
+    return samples, run
+
+
+def pct(xs: list[float], p: float) -> float:
+    xs = sorted(xs)
+    return xs[min(len(xs) - 1, int(math.ceil(p / 100 * len(xs))) - 1)]
+
+
+def main() -> None:
+    os.makedirs(RESULTS, exist_ok=True)
+    lines = ["commit-decision latency (find_commitment, cascades included), random workloads:",
+             f"{'n':>5} {'decisions':>9} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} {'cascades':>8} {'done':>9}"]
+    rows = []
+    for n in (8, 16, 32, 64, 128):
+        samples, runs_done, cascades, total = [], 0, 0, 0
+        for seed in range(3 if n <= 32 else 1):
+            s, run = timed_decisions(workload(n, seed))
+            samples += s
+            commits = {}
+            for e in run.events:
+                if type(e).__name__ == "Commit":
+                    commits.setdefault(e.request, []).append(e)
+            cascades += sum(1 for v in commits.values() if len(v) > 1)
+            runs_done += sum(1 for e in run.state.requests.values() if e.status.value == "done")
+            total += len(run.state.requests)
+        rows.append((n, pct(samples, 50), pct(samples, 99)))
+        lines.append(f"{n:>5} {len(samples):>9} {pct(samples, 50) * 1e3:>8.3f} {pct(samples, 99) * 1e3:>8.3f} "
+                     f"{max(samples) * 1e3:>8.3f} {cascades:>8} {runs_done:>4}/{total:<4}")
+    pts = [(math.log(n), math.log(p99)) for n, _, p99 in rows if n >= 16]
+    mx = sum(p[0] for p in pts) / len(pts)
+    my = sum(p[1] for p in pts) / len(pts)
+    slope = sum((x - mx) * (y - my) for x, y in pts) / sum((x - mx) ** 2 for x, _ in pts)
+    lines.append(f"growth exponent of p99 (n >= 16): {slope:.2f}   (the paper's bound: 3)")
+
+    lines.append("")
+    lines.append("throughput, 8-module demo cell:")
+    for label, kw in (("no ownership, 240 requests", dict(requests=240, seed=3, owning=False)),
+                      ("with ownership (make run's cell), 300 requests", dict(requests=300, seed=7, owning=True))):
+        scenario = demo.demo_scenario(kw["requests"], kw["seed"], owning=kw["owning"])
+        run = simulate(scenario)
+        s = demo.summarise(scenario, run)
+        lines.append(f"  {label}: done {s['done']}/{s['requests']}, makespan {s['makespan']:.2f} s, "
+                     f"lower bound {s['lower_bound']:.2f} s (x{s['makespan'] / s['lower_bound']:.2f}), "
+                     f"serial {s['serial']:.2f} s (speed-up {s['serial'] / s['makespan']:.2f}x), "
+                     f"{s['displacements']} displacements in {s['cascades']} cascades")
+        if not kw["owning"]:
+            demo.gantt(scenario, run, os.path.join(RESULTS, "schedule-gantt.png"))
+    report = "\n".join(lines)
+    print(report)
+    with open(os.path.join(RESULTS, "schedule.txt"), "w") as fh:
+        fh.write(report + "\n")
+
+
+if __name__ == "__main__":
+    main()

@@ -6,7 +6,8 @@
    depth-first tree without backtracking whose nodes are (module,
    destination) and whose children are the idle modules obstructing the
    node's path. A child's destination is the nearest place that clears the
-   swept paths of all its ancestors, retracting along its own cable first.
+   swept paths of the whole tree so far (so the moves of one cascade may run
+   in any order), retracting along its own cable first.
    Modules of finished subtrees stand at their new places, ancestors where
    they are now. Post-order gives the moves. Only modules with no planned
    move, not owned by another process, may be displaced (§3.3.1).
@@ -69,9 +70,11 @@ class _Cascade:
         self.tree: set[str] = {entry.module}
         self.done: dict[str, Point] = {}
         self.chain: list[tuple[str, tuple[Point, ...]]] = []
+        self.reserved: list[tuple[str, Sweep]] = []   # every path of the tree so far
+        self.order = {mid: k for k, mid in enumerate(state.units)}
 
     def run(self, straight: bool, direct) -> Commitment | Blocked:
-        path = self.visit(self.entry.module, self.entry.to, [], straight, direct)
+        path = self.visit(self.entry.module, self.entry.to, straight, direct)
         if isinstance(path, Blocked):
             return path
         self.chain.append((self.entry.module, path))
@@ -86,28 +89,30 @@ class _Cascade:
         return (mid not in self.tree and u.move is None
                 and (u.owner is None or u.owner == self.entry.process))
 
-    def visit(self, mid: str, goal: Point, ancestors: list[tuple[str, Sweep]],
-              straight: bool, direct=None) -> tuple[Point, ...] | Blocked:
+    def visit(self, mid: str, goal: Point, straight: bool, direct=None) -> tuple[Point, ...] | Blocked:
         geo, at = self.geo, self.state.units[mid].at
         world = self.world(mid)
         if direct is None:  # the root's was planned already (step 2, same world)
             direct = geo.plan(mid, at, goal, world, straight)
         if direct.found:
+            self.reserved.append((mid, Sweep(direct.path)))
             return direct.path
         relaxed = {k: v for k, v in world.items() if not self.displaceable(k)}
         around = geo.plan(mid, at, goal, relaxed, straight)
         if not around.found:
             return Blocked(f"{direct.reason}; no displacement helps: {around.reason}",
                            around.blockers or direct.blockers)
-        clear = ancestors + [(mid, Sweep(around.path))]
-        for o in geo.hits(mid, around.path, world):
-            if not self.displaceable(o):
+        self.reserved.append((mid, Sweep(around.path)))
+        children = sorted((o for o in geo.hits(mid, around.path, world) if self.displaceable(o)),
+                          key=self.order.__getitem__)
+        for o in children:
+            if not self.displaceable(o):   # joined the tree in an earlier child's subtree
                 continue
             self.tree.add(o)
-            dest = geo.displacement(o, self.state.units[o].at, self.world(o), clear)
+            dest = geo.displacement(o, self.state.units[o].at, self.world(o), self.reserved)
             if dest is None:
                 return Blocked(f"{direct.reason}; no place to displace {o} to", (o,))
-            sub = self.visit(o, dest, clear, False)
+            sub = self.visit(o, dest, False)
             if isinstance(sub, Blocked):
                 return sub
             self.chain.append((o, sub))

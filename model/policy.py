@@ -1,9 +1,9 @@
 """The scheduling policy: which enabled action to take next (§3.3).
 
 The actions in :mod:`tether.model.scheduler` say what *may* happen; this
-module decides what *does*, as the daemon's control cycle: judge new
-requests (reject the illegal, reject immediate ones that cannot start now,
-queue the rest), start every committed move that is free in its
+module decides what *does*, as the daemon's control cycle: judge the
+requests that await a verdict (reject the illegal, start immediate ones or
+reject them when they cannot start now), start every committed move that is free in its
 IN_PROGRESS perspective (highest precedence first), then commit the first
 serviceable queued request that can be committed (oldest first: requests
 are served on availability, and among the available the one waiting
@@ -23,7 +23,7 @@ from tether.model.commitment import Blocked, find_commitment
 from tether.model.events import Event
 from tether.model.planning import Geometry
 from tether.model.scheduler import (Commitment, Execute, Perspective, State, Status, Step, commit_move,
-                                    illegal, note_waiting, placements, queue_request, reject_request,
+                                    illegal, note_waiting, placements, reject_request,
                                     start_move)
 
 
@@ -31,7 +31,7 @@ from tether.model.scheduler import (Commitment, Execute, Perspective, State, Sta
 class Action:
     """One enabled action with its parameters (spec action name first)."""
 
-    name: str                       # RejectRequest, QueueRequest, CommitMove, StartMove
+    name: str                       # RejectRequest, CommitMove, StartMove
     request: str | None = None
     move: str | None = None
     commitment: Commitment | None = None
@@ -45,17 +45,14 @@ def startable(state: State, geo: Geometry, vid: str, now: float) -> bool:
 
 
 def judge(state: State, geo: Geometry, rid: str, now: float) -> Action:
-    """What happens to a request in the inbox."""
+    """What happens to a request awaiting a verdict: illegal or immediate."""
     e = state.requests[rid]
-    why = e.reason or illegal(state, e, geo.inside)
-    if why:
-        return Action("RejectRequest", request=rid, reason=why)
-    if e.has(Attribute.IMMEDIATE):
-        c = find_commitment(state, geo, rid, now)
-        if isinstance(c, Blocked):
-            return Action("RejectRequest", request=rid, reason=c.reason)
-        return Action("CommitMove", request=rid, commitment=c)
-    return Action("QueueRequest", request=rid)
+    if e.reason:
+        return Action("RejectRequest", request=rid, reason=e.reason)
+    c = find_commitment(state, geo, rid, now)
+    if isinstance(c, Blocked):
+        return Action("RejectRequest", request=rid, reason=c.reason)
+    return Action("CommitMove", request=rid, commitment=c)
 
 
 def enabled_actions(state: State, geo: Geometry, now: float) -> list[Action]:
@@ -74,8 +71,6 @@ def enabled_actions(state: State, geo: Geometry, now: float) -> list[Action]:
 def apply(state: State, action: Action, now: float) -> Step:
     if action.name == "RejectRequest":
         return reject_request(state, action.request, action.reason, now)
-    if action.name == "QueueRequest":
-        return queue_request(state, action.request, now)
     if action.name == "CommitMove":
         return commit_move(state, action.request, action.commitment, now)
     if action.name == "StartMove":

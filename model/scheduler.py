@@ -14,9 +14,8 @@ tests can enumerate every enabled action.
 
 Where a module is, in each perspective (§3.2), is :func:`placements`: the
 one function every action and check uses. IN_PROGRESS depends on the move
-considered: committed moves *ahead* of it (higher precedence, or the same
-request's cascade earlier in post-order) sweep their path; those behind it
-stand where they are.
+considered: committed moves of higher precedence sweep their path; those of
+the same or lower precedence stand where they are.
 """
 
 from __future__ import annotations
@@ -63,14 +62,18 @@ class Move:
     module: str
     path: tuple[Point, ...]
     precedence: int
-    rank: int                      # position in its request's post-order cascade (0 first)
+    rank: int                      # position in its request's post-order cascade (0 first); informative
     predicted_start: float
     predicted_finish: float
     started: float | None = None
 
     def ahead_of(self, other: Move) -> bool:
-        """True when this move must go before ``other`` should they conflict (§3.3.2)."""
-        return (self.precedence, -self.rank) > (other.precedence, -other.rank)
+        """True when this move must go before ``other`` should they conflict (§3.3.2).
+
+        Only a strictly higher precedence counts: the moves of one cascade
+        share theirs, and the displacement search keeps every destination
+        off every path of its tree, so they may start in any order."""
+        return self.precedence > other.precedence
 
 
 @dataclass(frozen=True, slots=True)
@@ -231,49 +234,47 @@ def illegal(state: State, entry: Entry, inside) -> str | None:
 
 # --- actions ---------------------------------------------------------------
 
-def submit_request(state: State, request: Request, now: float) -> Step:
-    """A process's request arrives (environment): it is recorded, not yet judged.
+def submit_request(state: State, request: Request, now: float, inside) -> Step:
+    """A process's request arrives (environment). A legal request that is not
+    immediate joins its module's owner queue if its process owns the module,
+    else the others queue (§3.2); an illegal or immediate one waits, unqueued,
+    for the daemon's verdict. ``inside(module, at)`` is geometry's.
     spec: SubmitRequest"""
     rid = f"r{state.next_request}"
     attrs = parse_attributes(request.attributes)
     entry = Entry(rid, state.next_request, request.process, request.module, request.to,
                   attrs if not isinstance(attrs, str) else frozenset(), tuple(request.attributes),
                   Status.PENDING, reason=attrs if isinstance(attrs, str) else None)
-    new = replace(state, requests={**state.requests, rid: entry}, next_request=state.next_request + 1,
-                  inbox=state.inbox + (rid,))
-    return Step(new, (Submit(now, rid, request.process, request.module, request.to, tuple(request.attributes)),))
+    if entry.reason is None:
+        entry = replace(entry, reason=illegal(state, entry, inside))
+    event = Submit(now, rid, request.process, request.module, request.to, tuple(request.attributes))
+    base = replace(state, requests={**state.requests, rid: entry}, next_request=state.next_request + 1)
+    if entry.reason is not None or entry.has(Attribute.IMMEDIATE):
+        return Step(replace(base, inbox=state.inbox + (rid,)), (event,))
+    u = state.units[entry.module]
+    if u.owner is not None and u.owner == entry.process:
+        u = replace(u, owner_queue=u.owner_queue + (rid,))
+        entry = replace(entry, status=Status.QUEUED)
+    else:
+        u = replace(u, others_queue=u.others_queue + (rid,))
+        owned = u.owner is not None
+        entry = replace(entry, status=Status.QUEUED,
+                        reason=f"module {u.id} is owned by {u.owner}" if owned else None,
+                        blockers=(f"owner {u.owner}",) if owned else ())
+    return Step(replace(base, units={**state.units, u.id: u}, requests={**base.requests, rid: entry}), (event,))
 
 
 def reject_request(state: State, rid: str, reason: str, now: float) -> Step:
-    """The daemon discards a request with a reason: illegal, or immediate and not
-    startable now (§3.1, §3.2). spec: RejectRequest"""
-    e = state.requests.get(rid)
-    if e is None or e.status not in (Status.PENDING, Status.QUEUED):
-        return disabled(state, f"request {rid} is not pending")
-    if e.status is Status.QUEUED and not e.has(Attribute.IMMEDIATE):
-        return disabled(state, f"request {rid} is queued and legal")
-    return Step(_finish_request(state, e, Status.REJECTED, reason), (Reject(now, rid, reason),))
-
-
-def queue_request(state: State, rid: str, now: float) -> Step:
-    """A legal, non-immediate request joins its module's owner or others queue (§3.2).
-    spec: QueueRequest"""
+    """The daemon discards a request that arrived illegal, or an immediate one
+    that cannot start now (§3.1, §3.2); it is never queued. The policy gives
+    the reason (for an immediate request: why step 1 found no path).
+    spec: RejectRequest"""
     e = state.requests.get(rid)
     if e is None or e.status is not Status.PENDING or rid not in state.inbox:
-        return disabled(state, f"request {rid} is not in the inbox")
-    if e.reason is not None or e.module not in state.units or e.has(Attribute.IMMEDIATE):
-        return disabled(state, f"request {rid} may not be queued")
-    u = state.units[e.module]
-    if u.owner is not None and u.owner == e.process:
-        u = replace(u, owner_queue=u.owner_queue + (rid,))
-    else:
-        u = replace(u, others_queue=u.others_queue + (rid,))
-    blockers = (f"owner {state.units[e.module].owner}",) if u.owner not in (None, e.process) else ()
-    reason = f"module {e.module} is owned by {u.owner}" if blockers else None
-    new = replace(state, units={**state.units, u.id: u},
-                  requests={**state.requests, rid: replace(e, status=Status.QUEUED, reason=reason, blockers=blockers)},
-                  inbox=tuple(r for r in state.inbox if r != rid))
-    return Step(new)
+        return disabled(state, f"request {rid} is not awaiting a verdict")
+    if e.reason is None and not e.has(Attribute.IMMEDIATE):
+        return disabled(state, f"request {rid} is legal and not immediate")
+    return Step(_finish_request(state, e, Status.REJECTED, reason), (Reject(now, rid, reason),))
 
 
 @dataclass(frozen=True, slots=True)
@@ -380,7 +381,9 @@ def complete_move(state: State, vid: str, now: float) -> Step:
     events: list[Event] = []
     if e is None:  # a motion the world was already making
         units[mv.module] = u
-        return Step(replace(state, units=units, moves=moves), (Complete(now, vid, mv.module, mv.path[-1], u.owner),))
+        precedence = state.precedence if any(m.request != WORLD for m in moves.values()) else 0
+        return Step(replace(state, units=units, moves=moves, precedence=precedence),
+                    (Complete(now, vid, mv.module, mv.path[-1], u.owner),))
     if e.module == mv.module:
         if e.has(Attribute.ACQUIRE):
             # The new owner's own requests for the module move to its owner queue.
@@ -394,7 +397,10 @@ def complete_move(state: State, vid: str, now: float) -> Step:
     events.append(Complete(now, vid, mv.module, mv.path[-1], u.owner))
     if e.module == mv.module and e.has(Attribute.NOTIFY):
         events.append(Notify(now, e.id, e.process))
-    new = replace(state, units=units, moves=moves, requests=requests)
+    # Precedences are compared only among planned moves: with none left the
+    # index starts afresh (spec: CompleteMove).
+    precedence = state.precedence if moves and any(m.request != WORLD for m in moves.values()) else 0
+    new = replace(state, units=units, moves=moves, requests=requests, precedence=precedence)
     return Step(new, tuple(events))
 
 

@@ -42,7 +42,7 @@ def simulate(scenario: Scenario, tick: float = TICK) -> Run:
         sim.execute(mv.module, list(mv.path), scenario.profile)
     events: list[Event] = []
     for request in scenario.requests:
-        step = submit_request(state, request, 0.0)
+        step = submit_request(state, request, 0.0, geo.inside)
         state = step.state
         events.extend(step.events)
     makespan = 0.0

@@ -218,10 +218,11 @@ InProgressBlocked(m, prec) == UNION {InProgressArea(n, prec) : n \in Module \ {m
 (* perspective, visited modules at their new destinations once their node  *)
 (* is done); visited, the modules in the tree; reserved, the cells swept by *)
 (* the paths of the tree so far, which no displacement destination may    *)
-(* touch.  A free module (displaceable: no planned move, not owned by      *)
-(* another process; not yet in the tree) is ignored when planning a node's *)
-(* path; the free modules that path then hits are its children, displaced *)
-(* in module order to destinations chosen by DisplacementDestination.      *)
+(* touch.  A node's path avoids everybody if it can; otherwise a free      *)
+(* module (displaceable: no planned move, not owned by another process;   *)
+(* not yet in the tree) is ignored when planning it, and the free modules *)
+(* that path then hits are its children, displaced in module order to     *)
+(* destinations chosen by DisplacementDestination.                        *)
 (***************************************************************************)
 Displaceable(n, p) == ~Planned(n) /\ moduleOwner[n] \in {NoProcess, p}
 
@@ -235,7 +236,11 @@ Visit(k, d, p, straight, s) ==
     LET s1 == [s EXCEPT !.visited = @ \cup {k}]
         Free(n) == n \notin s1.visited /\ Displaceable(n, p)
         fixed == {n \in Module \ {k} : ~Free(n)}
-        path == PlanPath(k, modulePos[k], d, UNION {Shadow(n, s1.at[n]) : n \in fixed}, straight)
+        \* A path around everybody first (no displacement needed); else one
+        \* around the modules that may not be displaced.
+        direct == PlanPath(k, modulePos[k], d, UNION {Shadow(n, s1.at[n]) : n \in Module \ {k}}, straight)
+        path == IF direct # << >> THEN direct
+                ELSE PlanPath(k, modulePos[k], d, UNION {Shadow(n, s1.at[n]) : n \in fixed}, straight)
         sw == Swept(k, path)
         obstructing == {n \in Module \ {k} : Free(n) /\ Shadow(n, s1.at[n]) \cap sw # {}}
         s2 == VisitAll(SortedSeq(obstructing), p, [s1 EXCEPT !.reserved = @ \cup sw])

@@ -115,7 +115,8 @@ class SchedulerMachine(RuleBasedStateMachine):
         y = round(h / 2 + fy * (WS.height - h))
         if outside == 0:
             x += WS.width
-        step = submit_request(self.state, Request(process, module, (float(x), float(y)), tuple(attrs)), self.now)
+        step = submit_request(self.state, Request(process, module, (float(x), float(y)), tuple(attrs)), self.now,
+                              self.geo.inside)
         self.state = step.state
         self.events.extend(step.events)
         self.cycle()
@@ -179,26 +180,29 @@ class SchedulerMachine(RuleBasedStateMachine):
     @invariant()
     def some_committed_move_is_viable(self):
         """Consistent planning state, part 2 (§3.3): once the moves in progress end,
-        the committed move first in line is free (swept densely, rectangles)."""
+        some committed move is free (swept densely, rectangles)."""
         if not hasattr(self, "state"):
             return
         waiting = [mv for mv in self.state.moves.values() if mv.started is None]
         if not waiting:
             return
-        first = max(waiting, key=lambda mv: (mv.precedence, -mv.rank))
         rest = {}
         for mid, u in self.state.units.items():
             mv = self.state.moves.get(u.move) if u.move else None
             rest[mid] = mv.path[-1] if (mv is not None and mv.started is not None) else u.at
-        m = self.mods[first.module]
-        for p, q in zip(first.path, first.path[1:]):
+        assert any(self._viable(mv, rest) for mv in waiting), waiting
+
+    def _viable(self, move, rest) -> bool:
+        m = self.mods[move.module]
+        for p, q in zip(move.path, move.path[1:]):
             n = max(1, math.ceil(math.dist(p, q) / 2.0))
             for k in range(n + 1):
                 at = (p[0] + (q[0] - p[0]) * k / n, p[1] + (q[1] - p[1]) * k / n)
                 me = shadow(m, at, WS)
                 for mid, pos in rest.items():
-                    if mid != first.module:
-                        assert not overlap(me, shadow(self.mods[mid], pos, WS)), (first, mid)
+                    if mid != move.module and overlap(me, shadow(self.mods[mid], pos, WS)):
+                        return False
+        return True
 
     @invariant()
     def owned_modules_move_only_for_their_owner(self):

@@ -170,6 +170,7 @@ def read_request(value: object, path: str) -> Request:
         module=read_string(obj["module"], f"{path}.module"),
         to=read_point(obj["to"], f"{path}.to"),
         attributes=read_list(obj.get("attributes", []), f"{path}.attributes", read_string),
+        id=read_string(obj["id"], f"{path}.id") if "id" in obj else None,
     )
 
 
@@ -193,6 +194,12 @@ def load_scenario(doc: object) -> Scenario:
                             f"shadow of module {b!r} overlaps the shadow of module {a!r} at the start")
     profile = Profile.from_pairs(top["profile"], field="profile")
     requests = read_list(top.get("requests", []), "requests", read_request)
+    named: dict[str, int] = {}
+    for i, r in enumerate(requests):
+        if r.id is not None:
+            if r.id in named:
+                raise ScenarioError(f"requests[{i}].id", r.id, f"duplicate request id (also requests[{named[r.id]}])")
+            named[r.id] = i
     return Scenario(workspace=workspace, modules=modules, profile=profile, requests=requests)
 
 

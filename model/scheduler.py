@@ -240,7 +240,14 @@ def submit_request(state: State, request: Request, now: float, inside) -> Step:
     else the others queue (§3.2); an illegal or immediate one waits, unqueued,
     for the daemon's verdict. ``inside(module, at)`` is geometry's.
     spec: SubmitRequest"""
-    rid = f"r{state.next_request}"
+    rid = request.id
+    if rid is None:
+        n = state.next_request
+        while f"r{n}" in state.requests:   # skip names clients chose themselves
+            n += 1
+        rid, state = f"r{n}", replace(state, next_request=n)
+    elif rid in state.requests:
+        return disabled(state, f"a request named {rid} exists already")
     attrs = parse_attributes(request.attributes)
     entry = Entry(rid, state.next_request, request.process, request.module, request.to,
                   attrs if not isinstance(attrs, str) else frozenset(), tuple(request.attributes),

@@ -142,6 +142,7 @@ class Request:
     module: str
     to: Point
     attributes: tuple[str, ...] = ()
+    id: str | None = None             # the client's name for it; the scheduler's r<n> when absent
 
 
 @dataclass(frozen=True, slots=True)

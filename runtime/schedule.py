@@ -10,7 +10,7 @@ lists the requests still waiting when nothing can progress any more.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from tether.model.events import Event, Quiesce
 from tether.model.planning import ContourGeometry
@@ -43,6 +43,8 @@ def simulate(scenario: Scenario, tick: float = TICK) -> Run:
     events: list[Event] = []
     for request in scenario.requests:
         step = submit_request(state, request, 0.0, geo.inside)
+        if not step.enabled:  # e.g. a client's id clashing with a generated one
+            step = submit_request(state, replace(request, id=None), 0.0, geo.inside)
         state = step.state
         events.extend(step.events)
     makespan = 0.0

@@ -19,6 +19,7 @@ from tether.model.errors import TetherError
 from tether.model.scenario import load_scenario
 from tether.runtime.plan import plan_answer
 from tether.runtime.schedule import schedule_answer
+from tether.runtime.validate import validate_answer
 
 Answer = Callable[[object], object]
 
@@ -86,6 +87,9 @@ def main(argv: list[str] | None = None) -> int:
     p = verbs.add_parser("schedule", help="run a scenario's requests to completion on the simulator; print the trace")
     p.add_argument("scenario", nargs="?", default="-", help="scenario file or JSON lines ('-' or absent: standard input)")
     p.add_argument("--lines", action="store_true", help="one JSON event per line (for a single scenario) instead of an array")
+    p = verbs.add_parser("validate", help="replay a trace through the model; report the first step that breaks the rules")
+    p.add_argument("scenario", help="scenario file ('-': standard input)")
+    p.add_argument("trace", help="trace file: JSON lines or a JSON array of events ('-': standard input)")
     args = parser.parse_args(argv)
     try:
         text = _read(args.scenario)
@@ -98,6 +102,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.lines:
             return serve(text, _trace_lines, sys.stdout, sys.stderr, raw=True)
         return serve(text, schedule_answer, sys.stdout, sys.stderr)
+    if args.verb == "validate":
+        try:
+            trace = _read(args.trace)
+        except OSError as exc:
+            print(f"tether: cannot read {args.trace}: {exc.strerror}", file=sys.stderr)
+            return 2
+        return validate_answer(text, trace, sys.stdout, sys.stderr)
     return 2  # argparse refuses unknown verbs before this
 
 

@@ -1,0 +1,609 @@
+"""`tether validate SCENARIO TRACE`: replay a trace through the model (DESIGN.md §6).
+
+Theory of operation. A trace (DESIGN.md §8) is a claim: "starting from the
+scenario's world, these steps happened at these times". The replay starts
+from :func:`~tether.model.scheduler.initial_state` and drives the model's
+own actions with the trace's parameters: Submit -> ``submit_request`` (which
+queues a legal, non-immediate request at once; an illegal or immediate one
+is owed a verdict before the time moves on), Reject -> ``reject_request``, the Commits of one request's cascade
+-> one ``commit_move`` with the chain in post-order, Start -> ``start_move``
+with geometry's IN_PROGRESS answer, Complete -> ``complete_move``. A step
+the model does not enable is a violation, with the model's reason. Around
+the actions sit the checks that only a recorded run needs: times never go
+back; a Complete happens when the kinematics say the path ends and where
+it ends; the owner it reports is the one the model computes; promises of
+the attributes (notify, immediate, straight_line, non_disturbing) are kept;
+every committed path is free in the STATIC perspective (so it is eventually
+viable); and between events the shadows of the modules, placed by the
+closed-form kinematics and sampled every ``SAMPLE`` seconds of trace time,
+never overlap. A Quiesce must account for every open request.
+
+Some obligations are only known to be broken later (an illegal request that
+is never rejected, a Notify that never comes): they are kept open until the
+time moves on, and then reported at the event that created them, so the
+report always names the first event that breaks the rules.
+
+:func:`validate` is the pure core (events in, a :class:`Verdict` out);
+:func:`parse_trace` reads the text; :func:`validate_answer` is the CLI's
+shell around both.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import TextIO
+
+from tether.model.attributes import Attribute
+from tether.model.commitment import Blocked, find_commitment
+from tether.model.errors import TetherError
+from tether.model.events import Commit, Notify
+from tether.model.geometry import Stand
+from tether.model.kinematics import path_time, position_at
+from tether.model.planning import ContourGeometry
+from tether.model.policy import startable
+from tether.model.scenario import scenario_from_json
+from tether.model.scheduler import (WORLD, Commitment, Entry, Move, Perspective, State, Status, commit_move,
+                                    complete_move, initial_state, placements, reject_request, start_move,
+                                    submit_request)
+from tether.model.world import Point, Request, Scenario
+
+SAMPLE = 0.005       # s of trace time between collision samples
+TIME_TOL = 1e-6      # relative tolerance on kinematic times
+POS_TOL = 1e-6       # relative tolerance on positions (mm)
+OVERLAP_TOL = 1e-6   # overlaps thinner than this (mm) count as touching
+MAX_SEGMENTS = 3     # paper §5: at most three segments
+
+ACTIONS = ("Submit", "Reject", "Commit", "Start", "Complete", "Notify", "Quiesce")
+
+
+class TraceError(TetherError, ValueError):
+    """The trace text cannot be read as trace events at all (exit status 2)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Violation:
+    """The first event that breaks the rules: 1-based index, source line, what and why."""
+
+    index: int
+    line: int
+    action: str
+    ident: str
+    reason: str
+
+    def __str__(self) -> str:
+        what = f"{self.action} {self.ident}" if self.ident else self.action
+        return f"invalid at event {self.index} (line {self.line}): {what}: {self.reason}"
+
+
+@dataclass(frozen=True, slots=True)
+class Verdict:
+    events: int
+    violation: Violation | None = None
+
+    @property
+    def valid(self) -> bool:
+        return self.violation is None
+
+    def __str__(self) -> str:
+        return f"valid: {self.events} events" if self.violation is None else str(self.violation)
+
+
+class _Broken(Exception):
+    """Internal control flow only: a rule is broken; :func:`validate` turns it into a value."""
+
+    def __init__(self, violation: Violation) -> None:
+        super().__init__(str(violation))
+        self.violation = violation
+
+
+# --- reading the trace -------------------------------------------------------
+
+def parse_trace(text: str) -> list[tuple[int, object]]:
+    """Trace text -> [(line number, event value)]: JSON lines or one JSON array."""
+    body = text.lstrip()
+    if body.startswith("["):
+        return _parse_array(text)
+    out = []
+    for number, line in enumerate(text.splitlines(), start=1):
+        if not line.strip():
+            continue
+        try:
+            out.append((number, json.loads(line)))
+        except json.JSONDecodeError as exc:
+            raise TraceError(f"trace line {number}: not valid JSON: {exc.msg} (column {exc.colno})") from None
+    return out
+
+
+def _parse_array(text: str) -> list[tuple[int, object]]:
+    """One JSON array, keeping each element's line so reports can point at it."""
+    try:
+        json.loads(text)
+    except json.JSONDecodeError as exc:
+        raise TraceError(f"trace line {exc.lineno}: not valid JSON: {exc.msg} (column {exc.colno})") from None
+    decoder = json.JSONDecoder()
+    pos = text.index("[") + 1
+    out = []
+    while True:
+        pos = _skip(text, pos)
+        if text[pos] == "]":
+            break
+        if text[pos] == ",":
+            pos = _skip(text, pos + 1)
+        value, end = decoder.raw_decode(text, pos)
+        out.append((text.count("\n", 0, pos) + 1, value))
+        pos = end
+    if _skip(text, pos + 1) < len(text):
+        raise TraceError("trace: expected one JSON array of events, found more after it")
+    return out
+
+
+def _skip(text: str, pos: int) -> int:
+    while pos < len(text) and text[pos] in " \t\r\n":
+        pos += 1
+    return pos
+
+
+# --- field readers: a malformed event is a violation, not a crash -------------
+
+class _Bad(Exception):
+    """A field of the current event is malformed (internal)."""
+
+
+def _field(ev: dict, key: str) -> object:
+    if key not in ev:
+        raise _Bad(f"required field {key!r} is missing")
+    return ev[key]
+
+
+def _str(ev: dict, key: str) -> str:
+    v = _field(ev, key)
+    if not isinstance(v, str) or not v:
+        raise _Bad(f"field {key!r} must be a non-empty string, got {v!r}")
+    return v
+
+
+def _num(v: object, what: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+        raise _Bad(f"{what} must be a finite number, got {v!r}")
+    return float(v)
+
+
+def _point(v: object, what: str) -> Point:
+    if not isinstance(v, list) or len(v) != 2:
+        raise _Bad(f"{what} must be a pair [x, y], got {v!r}")
+    return (_num(v[0], f"{what}[0]"), _num(v[1], f"{what}[1]"))
+
+
+def _path(ev: dict, key: str) -> tuple[Point, ...]:
+    v = _field(ev, key)
+    if not isinstance(v, list) or not v:
+        raise _Bad(f"field {key!r} must be a non-empty list of points, got {v!r}")
+    return tuple(_point(p, f"{key}[{i}]") for i, p in enumerate(v))
+
+
+def _int(ev: dict, key: str) -> int:
+    v = _field(ev, key)
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise _Bad(f"field {key!r} must be an integer, got {v!r}")
+    return v
+
+
+def _close(a: float, b: float, tol: float) -> bool:
+    return abs(a - b) <= tol * max(1.0, abs(a), abs(b))
+
+
+def _same_point(p: Point, q: Point) -> bool:
+    return _close(p[0], q[0], POS_TOL) and _close(p[1], q[1], POS_TOL)
+
+
+def _show(p: Point) -> str:
+    return f"[{p[0]:g}, {p[1]:g}]"
+
+
+# --- the replay --------------------------------------------------------------
+
+@dataclass(frozen=True, slots=True)
+class _Here:
+    """Where an event is in the trace, for reports."""
+
+    index: int
+    line: int
+    action: str
+    ident: str
+
+    def broken(self, reason: str) -> _Broken:
+        return _Broken(Violation(self.index, self.line, self.action, self.ident, reason))
+
+
+@dataclass(frozen=True, slots=True)
+class _Link:
+    """One Commit of a cascade not yet closed by the request's own move."""
+
+    here: _Here
+    move: str
+    module: str
+    path: tuple[Point, ...]
+
+
+class _Replay:
+    """The model state plus what the trace still owes (open obligations)."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.geo = ContourGeometry(scenario.workspace, {m.id: m for m in scenario.modules}, scenario.profile)
+        self.state: State = initial_state(scenario)
+        self.requests: dict[str, str] = {}          # trace request id -> model request id
+        self.moves: dict[str, str] = {}             # trace move id -> model move id
+        self.trace_ids: dict[str, str] = {}         # model request id -> trace request id
+        self.started_at: dict[str, float] = {}      # model move id -> start time (kept after completion)
+        self.precedence: dict[str, int] = {}        # model move id -> the trace's precedence
+        self.cascade: list[_Link] = []
+        self.cascade_request: str | None = None
+        self.cascade_precedence = 0
+        self.cascade_t = 0.0
+        self.undecided: dict[str, tuple[_Here, str]] = {}   # model rid -> must be rejected / decided now
+        self.must_start: dict[str, _Here] = {}              # model vid of an immediate move -> its Commit
+        self.must_notify: dict[str, _Here] = {}             # model rid -> its Complete
+        self.now = 0.0
+        self.quiesced = False
+        for vid, mv in self.state.moves.items():   # motions under way at time 0
+            self.moves[vid] = vid
+            self.started_at[vid] = 0.0
+        self.last: _Here | None = None
+
+    # -- one event -------------------------------------------------------------
+
+    def event(self, index: int, line: int, ev: object) -> None:
+        if not isinstance(ev, dict):
+            raise _Here(index, line, "?", "").broken(f"an event must be a JSON object, got {ev!r}")
+        action = ev.get("action")
+        ident = ev.get("move") if action in ("Commit", "Start", "Complete") else ev.get("request")
+        here = _Here(index, line, action if isinstance(action, str) else "?",
+                     ident if isinstance(ident, str) else "")
+        self.last = here
+        try:
+            if action not in ACTIONS:
+                raise _Bad(f"unknown action {action!r} (expected one of {', '.join(ACTIONS)})")
+            if self.quiesced:
+                raise here.broken("event after the Quiesce, which must be last")
+            t = _num(_field(ev, "t"), "field 't'")
+            if t < 0:
+                raise _Bad(f"negative time t={t:g}")
+            if t < self.now:
+                raise here.broken(f"time goes backwards (t={t!r} after t={self.now!r})")
+            if self.cascade and not (action == "Commit" and ev.get("request") == self.cascade_request):
+                self._unfinished_cascade()
+            if t > self.now or action == "Quiesce":
+                self._settle_obligations()
+            if t > self.now:
+                self._advance(here, t)
+            getattr(self, "_" + action.lower())(here, ev, t)
+        except _Bad as bad:
+            raise here.broken(f"malformed event: {bad}") from None
+
+    def finish(self) -> None:
+        """The end of the trace: settle what is owed, and let running motions end."""
+        if self.cascade:
+            self._unfinished_cascade()
+        self._settle_obligations()
+        if self.last is not None:
+            ends = [self._finish_time(mv) for mv in self._running()]
+            if ends:
+                self._sample(self.last, self.now, max(ends))
+
+    # -- time ------------------------------------------------------------------
+
+    def _running(self) -> list[Move]:
+        return [mv for mv in self.state.moves.values() if mv.started is not None]
+
+    def _finish_time(self, mv: Move) -> float:
+        return mv.started + path_time(self.state.profile, mv.path)
+
+    def _advance(self, here: _Here, t: float) -> None:
+        for mv in self._running():
+            end = self._finish_time(mv)
+            if end < t and not _close(end, t, TIME_TOL):
+                raise here.broken(f"move {self._trace_move(mv.id)} ({mv.module}) ended at t={end!r} "
+                                  f"but no Complete was recorded before t={t!r}")
+        self._sample(here, self.now, t)
+        self.now = t
+
+    def _sample(self, here: _Here, t0: float, t1: float) -> None:
+        """Shadows of every moving module against every other, densely in (t0, t1]."""
+        running = self._running()
+        if not running:
+            return
+        end = min(t1, max(self._finish_time(mv) for mv in running))
+        if end <= t0:
+            return
+        ws, profile = self.scenario.workspace, self.state.profile
+        moving = {mv.module for mv in running}
+        still = [(mid, self.scenario.module(mid).shadow(ws, u.at))
+                 for mid, u in self.state.units.items() if mid not in moving]
+        n = max(1, math.ceil((end - t0) / SAMPLE))
+        for k in range(1, n + 1):
+            t = end if k == n else t0 + k * SAMPLE
+            shadows = [(mv.module, self.scenario.module(mv.module).shadow(
+                ws, position_at(profile, mv.path, t - mv.started))) for mv in running]
+            for i, (a, ra) in enumerate(shadows):
+                for b, rb in shadows[i + 1:] + still:
+                    if (min(ra.x1, rb.x1) - max(ra.x0, rb.x0) > OVERLAP_TOL
+                            and min(ra.y1, rb.y1) - max(ra.y0, rb.y0) > OVERLAP_TOL):
+                        raise here.broken(f"collision between {a} and {b} at t={t:.6f}")
+
+    def _settle_obligations(self) -> None:
+        owed = [(h, f"illegal request was not rejected at once ({why})" if why else
+                 "immediate request was neither committed nor rejected at once")
+                for h, why in self.undecided.values()]
+        owed += [(h, "an immediate request's move must start at the commit time") for h in self.must_start.values()]
+        owed += [(h, "no Notify at the completion time of a notify request") for h in self.must_notify.values()]
+        if owed:
+            here, reason = min(owed, key=lambda o: o[0].index)
+            raise here.broken(reason)
+
+    def _unfinished_cascade(self) -> None:
+        first = self.cascade[0].here
+        e = self.state.requests[self.requests[self.cascade_request]]
+        raise first.broken(f"the commits for request {self.cascade_request} end without the move of "
+                           f"its own module {e.module}")
+
+    # -- ids -------------------------------------------------------------------
+
+    def _entry(self, here: _Here, trace_rid: str) -> Entry:
+        rid = self.requests.get(trace_rid)
+        if rid is None:
+            raise here.broken(f"unknown request {trace_rid}")
+        return self.state.requests[rid]
+
+    def _trace_move(self, vid: str) -> str:
+        return next((k for k, v in self.moves.items() if v == vid), vid)
+
+    def _move(self, here: _Here, ev: dict) -> str:
+        trace_vid = _str(ev, "move")
+        vid = self.moves.get(trace_vid)
+        if vid is None and here.action == "Complete":
+            vid = self._world_move(ev)
+            if vid is not None:
+                self.moves[trace_vid] = vid
+        if vid is None:
+            raise here.broken(f"unknown move {trace_vid}: it was never committed")
+        return vid
+
+    def _world_move(self, ev: dict) -> str | None:
+        """Another implementation's id for a motion under way at time 0."""
+        u = self.state.units.get(ev.get("module"))
+        mv = self.state.moves.get(u.move) if u is not None and u.move is not None else None
+        if mv is not None and mv.request == WORLD and mv.id not in self.moves.values():
+            return mv.id
+        return None
+
+    # -- the actions ---------------------------------------------------------------
+
+    def _submit(self, here: _Here, ev: dict, t: float) -> None:
+        trace_rid = _str(ev, "request")
+        attrs = _field(ev, "attributes")
+        if not isinstance(attrs, list) or not all(isinstance(a, str) for a in attrs):
+            raise _Bad(f"field 'attributes' must be a list of strings, got {attrs!r}")
+        request = Request(_str(ev, "process"), _str(ev, "module"), _point(_field(ev, "to"), "field 'to'"),
+                          tuple(attrs))
+        if trace_rid in self.requests:
+            raise here.broken(f"duplicate request id {trace_rid}")
+        step = submit_request(self.state, request, t, self.geo.inside)
+        rid = step.events[0].request
+        self.requests[trace_rid], self.trace_ids[rid] = rid, trace_rid
+        self.state = step.state
+        e = self.state.requests[rid]
+        if e.status is Status.PENDING:      # illegal, or immediate: a verdict is owed now
+            self.undecided[rid] = (here, e.reason or "")
+
+    def _reject(self, here: _Here, ev: dict, t: float) -> None:
+        e = self._entry(here, _str(ev, "request"))
+        reason = _str(ev, "reason")
+        if e.status is Status.QUEUED and not e.has(Attribute.IMMEDIATE):
+            raise here.broken("rejected a legal request")
+        if e.id in self.undecided and not self.undecided[e.id][1]:
+            c = find_commitment(self.state, self.geo, e.id, t)
+            if not isinstance(c, Blocked):
+                raise here.broken("rejected an immediate request that could start now")
+        step = reject_request(self.state, e.id, reason, t)
+        if not step.enabled:
+            raise here.broken(step.why)
+        self.state = step.state
+        self.undecided.pop(e.id, None)
+
+    def _commit(self, here: _Here, ev: dict, t: float) -> None:
+        trace_vid, trace_rid = _str(ev, "move"), _str(ev, "request")
+        module, path, precedence = _str(ev, "module"), _path(ev, "path"), _int(ev, "precedence")
+        if trace_vid in self.moves or any(link.move == trace_vid for link in self.cascade):
+            raise here.broken(f"duplicate move id {trace_vid}")
+        e = self._entry(here, trace_rid)
+        if e.id in self.undecided and self.undecided[e.id][1]:
+            raise here.broken(f"committed an illegal request ({self.undecided[e.id][1]})")
+        u = self.state.units.get(module)
+        if u is None:
+            raise here.broken(f"unknown module {module}")
+        if len(path) > MAX_SEGMENTS + 1:
+            raise here.broken(f"a path of {len(path) - 1} segments (at most {MAX_SEGMENTS})")
+        if path[0] != u.at:
+            raise here.broken(f"the path starts at {_show(path[0])}, not where {module} is ({_show(u.at)})")
+        if not self.cascade:
+            planned = [self.precedence[vid] for vid in self.state.moves if vid in self.precedence]
+            if planned and precedence >= min(planned):
+                raise here.broken(f"precedence {precedence} is not below that of every planned move "
+                                  f"({min(planned)})")
+            self.cascade_request, self.cascade_precedence, self.cascade_t = trace_rid, precedence, t
+        elif precedence != self.cascade_precedence:
+            raise here.broken(f"precedence {precedence} differs from its cascade's ({self.cascade_precedence})")
+        elif t != self.cascade_t:
+            raise here.broken("the commits of one cascade must share one time")
+        link = _Link(here, trace_vid, module, path)
+        if module != e.module:
+            self._displacement(here, e, link)
+            self.cascade.append(link)
+            return
+        if not _same_point(path[-1], e.to):
+            raise here.broken(f"the path ends at {_show(path[-1])}, not at the destination {_show(e.to)}")
+        if e.has(Attribute.STRAIGHT_LINE) and len(path) > 2:
+            raise here.broken(f"a straight_line request moved along {len(path) - 1} segments")
+        chain, self.cascade = self.cascade + [link], []
+        self._commit_chain(here, e, chain, precedence, t)
+
+    def _displacement(self, here: _Here, e: Entry, link: _Link) -> None:
+        u = self.state.units[link.module]
+        if e.has(Attribute.NON_DISTURBING):
+            raise here.broken(f"a non_disturbing request displaced {link.module}")
+        if any(prev.module == link.module for prev in self.cascade):
+            raise here.broken(f"module {link.module} is displaced twice in one cascade")
+        if u.move is not None:
+            raise here.broken(f"module {link.module} is displaced but already has a planned move")
+        if u.owner is not None and u.owner != e.process:
+            raise here.broken(f"module {link.module}, owned by {u.owner}, is displaced for {e.process}")
+
+    def _commit_chain(self, here: _Here, e: Entry, chain: list[_Link], precedence: int, t: float) -> None:
+        immediate = e.has(Attribute.IMMEDIATE)
+        commitment = Commitment(tuple((link.module, link.path) for link in chain), start_now=immediate,
+                                step=3 if len(chain) > 1 else 2)
+        step = commit_move(self.state, e.id, commitment, t)
+        if not step.enabled:
+            raise here.broken(step.why)
+        new = step.state
+        vids = [c.move for c in step.events if isinstance(c, Commit)]
+        for k, link in enumerate(chain):
+            pl = placements(new, Perspective.STATIC, t, exclude=link.module)
+            for later in chain[k + 1:]:   # post-order: what comes after has not moved yet
+                pl[later.module] = Stand(new.units[later.module].at)
+            if not self.geo.path_free(link.module, link.path, pl):
+                hits = ", ".join(self.geo.hits(link.module, link.path, pl)) or "the workspace edge"
+                raise link.here.broken(f"the path is not free in the STATIC perspective (it hits {hits}): "
+                                       "a committed move must be eventually viable")
+        if immediate and not startable(new, self.geo, vids[-1], t):
+            raise here.broken("an immediate move started before the IN_PROGRESS perspective allowed it")
+        self.state = new
+        for link, vid in zip(chain, vids):
+            self.moves[link.move] = vid
+            self.precedence[vid] = precedence
+        self.undecided.pop(e.id, None)
+        if immediate:
+            self.must_start[vids[-1]] = here
+            self.started_at[vids[-1]] = t
+
+    def _start(self, here: _Here, ev: dict, t: float) -> None:
+        vid = self._move(here, ev)
+        mv = self.state.moves.get(vid)
+        if mv is not None and "module" in ev and ev["module"] != mv.module:
+            raise here.broken(f"move {here.ident} is for module {mv.module}, not {ev['module']!r}")
+        if vid in self.must_start:          # an immediate move, started by its commit
+            del self.must_start[vid]
+            return
+        if mv is None:
+            raise here.broken(f"double start: move {here.ident} has already run "
+                              f"(started at t={self.started_at[vid]!r})")
+        if mv.started is not None:
+            raise here.broken(f"double start: move {here.ident} already started at t={mv.started!r}")
+        free = startable(self.state, self.geo, vid, t)
+        step = start_move(self.state, vid, free, t)
+        if not step.enabled:
+            if not free:
+                pl = placements(self.state, Perspective.IN_PROGRESS, t, considered=mv, exclude=mv.module)
+                hits = ", ".join(self.geo.hits(mv.module, mv.path, pl)) or "the workspace edge"
+                raise here.broken(f"a move started before the IN_PROGRESS perspective allowed it (it hits {hits})")
+            raise here.broken(step.why)
+        self.state = step.state
+        self.started_at[vid] = t
+
+    def _complete(self, here: _Here, ev: dict, t: float) -> None:
+        vid = self._move(here, ev)
+        module, at = _str(ev, "module"), _point(_field(ev, "at"), "field 'at'")
+        owner = _field(ev, "owner")
+        if owner is not None and not isinstance(owner, str):
+            raise _Bad(f"field 'owner' must be a string or null, got {owner!r}")
+        mv = self.state.moves.get(vid)
+        if mv is None:
+            raise here.broken(f"move {here.ident} is not in progress (it has already completed)")
+        if mv.started is None:
+            raise here.broken(f"move {here.ident} is not in progress (it was never started)")
+        if module != mv.module:
+            raise here.broken(f"move {here.ident} is for module {mv.module}, not {module}")
+        end = self._finish_time(mv)
+        if not _close(t, end, TIME_TOL):
+            raise here.broken(f"a time the kinematics cannot produce: the path ends at t={end!r}, not t={t!r}")
+        if not _same_point(at, mv.path[-1]):
+            raise here.broken(f"completed at {_show(at)}, but the path ends at {_show(mv.path[-1])}")
+        step = complete_move(self.state, vid, t)
+        if not step.enabled:
+            raise here.broken(step.why)
+        expected = step.state.units[mv.module].owner
+        if owner != expected:
+            raise here.broken(f"wrong owner after the move: {owner!r}, the rules give {expected!r}")
+        self.state = step.state
+        for n in step.events:
+            if isinstance(n, Notify):
+                self.must_notify[n.request] = here
+
+    def _notify(self, here: _Here, ev: dict, t: float) -> None:
+        e = self._entry(here, _str(ev, "request"))
+        process = _str(ev, "process")
+        if e.id not in self.must_notify:
+            if e.has(Attribute.NOTIFY):
+                raise here.broken("Notify not at the completion time of the request's own move")
+            raise here.broken("Notify for a request without the notify attribute")
+        if process != e.process:
+            raise here.broken(f"Notify to process {process}, but the request is {e.process}'s")
+        del self.must_notify[e.id]
+
+    def _quiesce(self, here: _Here, ev: dict, t: float) -> None:
+        waiting = _field(ev, "waiting")
+        if not isinstance(waiting, list):
+            raise _Bad(f"field 'waiting' must be a list, got {waiting!r}")
+        listed = []
+        for i, w in enumerate(waiting):
+            rid = w.get("request") if isinstance(w, dict) else w
+            if not isinstance(rid, str):
+                raise _Bad(f"waiting[{i}] must name a request, got {w!r}")
+            listed.append(rid)
+        for mv in self._running():
+            raise here.broken(f"Quiesce while move {self._trace_move(mv.id)} ({mv.module}) is in progress")
+        for rid in listed:
+            e = self._entry(here, rid)
+            if e.status in (Status.DONE, Status.REJECTED):
+                raise here.broken(f"request {rid} is listed as waiting but is {e.status.value}")
+        for e in sorted(self.state.requests.values(), key=lambda e: e.seq):
+            if e.status not in (Status.DONE, Status.REJECTED) and self.trace_ids[e.id] not in listed:
+                raise here.broken(f"request lost: {self.trace_ids[e.id]} is {e.status.value}, "
+                                  "neither done nor rejected nor listed as waiting")
+        self.quiesced = True
+
+
+# --- the core and the shell ------------------------------------------------------
+
+def validate(scenario: Scenario, events: Sequence[tuple[int, object]]) -> Verdict:
+    """Replay ``events`` ((line, event) pairs) from the scenario's world; the first violation, if any."""
+    replay = _Replay(scenario)
+    try:
+        for index, (line, ev) in enumerate(events, start=1):
+            replay.event(index, line, ev)
+        replay.finish()
+    except _Broken as broken:
+        return Verdict(len(events), broken.violation)
+    return Verdict(len(events))
+
+
+def validate_answer(scenario_text: str, trace_text: str, out: TextIO, err: TextIO) -> int:
+    """The CLI verb: 0 valid, 1 invalid (with the step and the reason), 2 unreadable input."""
+    try:
+        scenario = scenario_from_json(scenario_text)
+    except TetherError as exc:
+        err.write(f"tether: scenario: {exc}\n")
+        return 2
+    try:
+        events = parse_trace(trace_text)
+    except TraceError as exc:
+        err.write(f"tether: {exc}\n")
+        return 2
+    verdict = validate(scenario, events)
+    out.write(f"{verdict}\n")
+    return 0 if verdict.valid else 1
+

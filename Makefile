@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 PYTEST := $(PY) -m pytest
 
-.PHONY: run test spec bench setup clean
+.PHONY: run test spec conformance proofs bench setup clean
 
 setup: $(STAMP)
 
@@ -27,6 +27,10 @@ test: $(STAMP)
 ## spec: TLC on every configuration in spec/models.json; fails on any difference from the record
 spec: $(STAMP)
 	$(PY) -m tether.runtime.tlc spec/models.json
+
+## conformance: the model on the spec's grid against TLC's state graph of every conformance configuration
+conformance: $(STAMP)
+	$(PY) -m tether.runtime.conformance
 
 ## bench: benchmarks, tables and plots under bench/results/ (never pass/fail)
 bench: $(STAMP)

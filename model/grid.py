@@ -1,0 +1,191 @@
+"""Grid geometry: the TLA+ spec's geometry, operator for operator (spec/Workcell.tla).
+
+The conformance tests run the scheduler of :mod:`tether.model.scheduler`
+with this geometry instead of the contour one, and compare every step with
+TLC's state graph. So each function here mirrors one operator of the spec
+(named in its docstring) and must stay a transcription of it: cells are
+``(x, y)`` integer pairs on a ``width x height`` grid, a module's footprint
+is one cell, its shadow that cell plus the strip of cells to its cable edge,
+a path a sequence of via points, and the cells it sweeps the shadows of
+every cell on it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+
+from tether.model.geometry import Placement, Stand, Sweep
+from tether.model.planner import Plan, PlanStatus
+
+Cell = tuple[int, int]
+NO_CELL: Cell = (-1, -1)
+
+
+@dataclass(frozen=True, slots=True)
+class Grid:
+    width: int
+    height: int
+    cable: Mapping[str, str]          # module -> "south" | "north" | "east" | "west"
+
+    def cells(self) -> list[Cell]:
+        return [(x, y) for x in range(self.width) for y in range(self.height)]
+
+    def depth(self, m: str, c: Cell) -> int:
+        """spec: Depth"""
+        edge = self.cable[m]
+        if edge == "south":
+            return c[1]
+        if edge == "north":
+            return self.height - 1 - c[1]
+        if edge == "west":
+            return c[0]
+        return self.width - 1 - c[0]
+
+    def across(self, m: str, c: Cell) -> int:
+        """spec: Across"""
+        return c[0] if self.cable[m] in ("south", "north") else c[1]
+
+    def frame_cell(self, m: str, a: int, d: int) -> Cell:
+        """spec: FrameCell"""
+        edge = self.cable[m]
+        if edge == "south":
+            return (a, d)
+        if edge == "north":
+            return (a, self.height - 1 - d)
+        if edge == "west":
+            return (d, a)
+        return (self.width - 1 - d, a)
+
+    def shadow(self, m: str, c: Cell) -> frozenset[Cell]:
+        """spec: Shadow"""
+        a = self.across(m, c)
+        return frozenset(self.frame_cell(m, a, d) for d in range(self.depth(m, c) + 1))
+
+    @staticmethod
+    def segment_cells(a: Cell, b: Cell) -> set[Cell]:
+        """spec: SegmentCells"""
+        if a[0] == b[0]:
+            lo, hi = sorted((a[1], b[1]))
+            return {(a[0], y) for y in range(lo, hi + 1)}
+        lo, hi = sorted((a[0], b[0]))
+        return {(x, a[1]) for x in range(lo, hi + 1)}
+
+    def path_cells(self, path: Sequence[Cell]) -> set[Cell]:
+        """spec: PathCells"""
+        if len(path) == 1:
+            return {path[0]}
+        out: set[Cell] = set()
+        for p, q in zip(path, path[1:]):
+            out |= self.segment_cells(p, q)
+        return out
+
+    def swept(self, m: str, path: Sequence[Cell]) -> frozenset[Cell]:
+        """spec: Swept"""
+        out: set[Cell] = set()
+        for c in self.path_cells(path):
+            out |= self.shadow(m, c)
+        return frozenset(out)
+
+    @staticmethod
+    def straight_candidates(src: Cell, dest: Cell) -> list[tuple[Cell, ...]]:
+        """spec: StraightCandidates"""
+        if src == dest:
+            return [(src,)]
+        if src[0] == dest[0] or src[1] == dest[1]:
+            return [(src, dest)]
+        return []
+
+    @staticmethod
+    def l_candidates(src: Cell, dest: Cell) -> list[tuple[Cell, ...]]:
+        """spec: LCandidates (x first, then y first)"""
+        if src[0] != dest[0] and src[1] != dest[1]:
+            return [(src, (dest[0], src[1]), dest), (src, (src[0], dest[1]), dest)]
+        return []
+
+    def retract_candidates(self, m: str, src: Cell, dest: Cell) -> list[tuple[Cell, ...]]:
+        """spec: RetractCandidates (least retraction first)"""
+        a1, a2 = self.across(m, src), self.across(m, dest)
+        k = min(self.depth(m, src), self.depth(m, dest))
+        if a1 == a2:
+            return []
+        return [(src, self.frame_cell(m, a1, k - i), self.frame_cell(m, a2, k - i), dest) for i in range(1, k + 1)]
+
+    def candidates(self, m: str, src: Cell, dest: Cell, straight: bool) -> list[tuple[Cell, ...]]:
+        """spec: Candidates"""
+        if straight:
+            return self.straight_candidates(src, dest)
+        return self.straight_candidates(src, dest) + self.l_candidates(src, dest) + self.retract_candidates(m, src, dest)
+
+    def plan_path(self, m: str, src: Cell, dest: Cell, blocked: frozenset[Cell] | set[Cell],
+                  straight: bool) -> tuple[Cell, ...]:
+        """spec: PlanPath — the first candidate whose swept cells avoid blocked, or ()."""
+        for cand in self.candidates(m, src, dest, straight):
+            if not (self.swept(m, cand) & blocked):
+                return cand
+        return ()
+
+    @staticmethod
+    def displacement_key(frm: Cell, c: Cell) -> int:
+        """spec: DisplacementKey"""
+        return (abs(c[0] - frm[0]) + abs(c[1] - frm[1])) * 10000 + c[0] * 100 + c[1]
+
+    def displacement_destination(self, o: str, frm: Cell, at: Mapping[str, Cell], reserved: set[Cell]) -> Cell:
+        """spec: DisplacementDestination"""
+        taken = set(reserved)
+        for n, c in at.items():
+            if n != o:
+                taken |= self.shadow(n, c)
+        ok = [c for c in self.cells() if not (self.shadow(o, c) & taken)]
+        if not ok:
+            return NO_CELL
+        return min(ok, key=lambda c: self.displacement_key(frm, c))
+
+
+@dataclass(frozen=True, slots=True)
+class GridGeometry:
+    """The scheduler's Geometry (tether.model.planning.Geometry) on the spec's grid."""
+
+    grid: Grid
+
+    def _cells(self, mid: str, pl: Placement) -> frozenset[Cell]:
+        if isinstance(pl, Stand):
+            return self.grid.shadow(mid, _cell(pl.at))
+        return self.grid.swept(mid, [_cell(p) for p in pl.path])
+
+    def _blocked(self, module: str, placements: Mapping[str, Placement]) -> set[Cell]:
+        out: set[Cell] = set()
+        for mid, pl in placements.items():
+            if mid != module:
+                out |= self._cells(mid, pl)
+        return out
+
+    def inside(self, module: str, at) -> bool:
+        """spec: r.dest \\in Cell"""
+        x, y = at
+        return float(x).is_integer() and float(y).is_integer() and 0 <= x < self.grid.width and 0 <= y < self.grid.height
+
+    def plan(self, module: str, start, goal, placements, straight_line: bool = False) -> Plan:
+        path = self.grid.plan_path(module, _cell(start), _cell(goal), self._blocked(module, placements), straight_line)
+        if not path:
+            return Plan(PlanStatus.OCCUPIED, shape="none")
+        return Plan(PlanStatus.FOUND, tuple(path), float(len(path) - 1), shape="grid")
+
+    def path_free(self, module: str, path, placements) -> bool:
+        return not (self.grid.swept(module, [_cell(p) for p in path]) & self._blocked(module, placements))
+
+    def hits(self, module: str, path, placements) -> tuple[str, ...]:
+        sw = self.grid.swept(module, [_cell(p) for p in path])
+        return tuple(mid for mid, pl in placements.items() if mid != module and self._cells(mid, pl) & sw)
+
+    def displacement(self, module: str, at, placements, clear: Sequence[tuple[str, Sweep]]):
+        reserved: set[Cell] = set()
+        for mid, sw in clear:
+            reserved |= self._cells(mid, sw)
+        where = {mid: _cell(pl.at) for mid, pl in placements.items() if isinstance(pl, Stand)}
+        dest = self.grid.displacement_destination(module, _cell(at), where, reserved)
+        return None if dest == NO_CELL else dest
+
+
+def _cell(p) -> Cell:
+    return (int(p[0]), int(p[1]))

@@ -1,0 +1,482 @@
+"""Conformance: the model's scheduler, on the spec's grid, against TLC's state graph.
+
+For a configuration of spec/ (an MC module and its constants), TLC explores
+every reachable state and dumps the graph (``-dump dot,actionlabels -fp
+0``). We parse it, and at every TLC state s:
+
+1. build the model state that s describes (:func:`concretize`), check that
+   the abstraction function maps it back to s (:func:`abstract`), and
+2. compute every successor the model allows — every enabled scheduler
+   action with every choice of its parameters (tether.model.policy's
+   ``enabled_actions``), and every environment action (a request arriving,
+   a motion finishing) — mapped through the abstraction;
+3. the set of (action, successor) pairs must equal TLC's edges out of s.
+
+:func:`abstract` is the one abstraction function, used here and by the
+tests that drive the model through random runs.
+"""
+
+from __future__ import annotations
+
+import re
+import shutil
+import sys
+import tempfile
+from collections import Counter
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from tether.model.attributes import Attribute, parse_attributes
+from tether.model.grid import Grid, GridGeometry
+from tether.model.kinematics import Profile
+from tether.model.policy import apply, enabled_actions
+from tether.model.scheduler import (Entry, Move, State, Status, Unit, complete_move, submit_request)
+from tether.model.world import Request
+from tether.model.errors import TetherError
+from tether.runtime import tlc
+
+SPEC = Path(__file__).resolve().parent.parent / "spec"
+CONFIGURATIONS = ("MC2", "MC3", "MCOwn")
+PROFILE = Profile.from_pairs([[1.0, 1.0]])   # times are irrelevant on the grid
+
+
+class ConformanceError(TetherError):
+    pass
+
+
+# --- TLA+ values as TLC prints them -----------------------------------------------
+
+@dataclass(frozen=True)
+class Rec:
+    """A TLA+ record (or a function with string domain)."""
+
+    items: tuple[tuple[str, object], ...]
+
+    def __getitem__(self, key: str) -> object:
+        for k, v in self.items:
+            if k == key:
+                return v
+        raise KeyError(key)
+
+
+_TOKEN = re.compile(r'\s*(<<|>>|\|->|:>|@@|[\[\]{}(),]|"(?:[^"\\]|\\.)*"|-?\d+|TRUE|FALSE|[A-Za-z_][A-Za-z0-9_]*)')
+
+
+def parse_value(text: str) -> object:
+    """TLC's printed value -> Python: int, str, bool, tuple, frozenset, Rec."""
+    tokens = _tokens(text)
+    value, k = _value(tokens, 0)
+    if k != len(tokens):
+        raise ConformanceError(f"trailing text in a TLC value: {tokens[k:k + 5]}")
+    return value
+
+
+def _tokens(text: str) -> list[str]:
+    out, pos = [], 0
+    text = text.strip()
+    while pos < len(text):
+        m = _TOKEN.match(text, pos)
+        if not m:
+            raise ConformanceError(f"cannot read a TLC value at {text[pos:pos + 30]!r}")
+        out.append(m.group(1))
+        pos = m.end()
+        while pos < len(text) and text[pos].isspace():
+            pos += 1
+    return out
+
+
+def _value(t: list[str], k: int) -> tuple[object, int]:
+    tok = t[k]
+    if tok == "<<":
+        items, k = _items(t, k + 1, ">>")
+        return tuple(items), k
+    if tok == "{":
+        items, k = _items(t, k + 1, "}")
+        return frozenset(items), k
+    if tok == "[":
+        pairs = []
+        k += 1
+        while t[k] != "]":
+            key = t[k]
+            assert t[k + 1] == "|->", t[k:k + 3]
+            v, k = _value(t, k + 2)
+            pairs.append((key, v))
+            if t[k] == ",":
+                k += 1
+        return Rec(tuple(sorted(pairs))), k + 1
+    if tok == "(":  # (a :> x @@ b :> y): a function
+        pairs = []
+        k += 1
+        while t[k] != ")":
+            a, k = _value(t, k)
+            assert t[k] == ":>"
+            v, k = _value(t, k + 1)
+            pairs.append((a, v))
+            if t[k] == "@@":
+                k += 1
+        return Rec(tuple(sorted(pairs))), k + 1
+    if tok in ("TRUE", "FALSE"):
+        return tok == "TRUE", k + 1
+    if tok.startswith('"'):
+        return tok[1:-1].replace('\\"', '"').replace("\\\\", "\\"), k + 1
+    if re.fullmatch(r"-?\d+", tok):
+        return int(tok), k + 1
+    return tok, k + 1
+
+
+def _items(t: list[str], k: int, close: str) -> tuple[list, int]:
+    items = []
+    while t[k] != close:
+        v, k = _value(t, k)
+        items.append(v)
+        if t[k] == ",":
+            k += 1
+    return items, k + 1
+
+
+def parse_state(label: str) -> dict[str, object]:
+    """A dot node label ("/\\ var = value" lines) -> {var: value}."""
+    state: dict[str, object] = {}
+    for chunk in re.split(r"(?:^|\n)/\\ ", label):
+        if chunk.strip():
+            name, _, value = chunk.partition(" = ")
+            state[name.strip()] = parse_value(value)
+    return state
+
+
+_NODE = re.compile(r'^(-?\d+) \[label="(.*)"(?:,style = filled)?\];?$')
+_EDGE = re.compile(r'^(-?\d+) -> (-?\d+) \[label="(\w+)"')
+
+
+@dataclass
+class Graph:
+    states: dict[str, dict]                       # node id -> variables
+    edges: dict[str, set[tuple[str, str]]]        # node id -> {(action, target id)}
+    initial: list[str]
+    constants: Rec
+
+
+def parse_dot(text: str, constants: Rec) -> Graph:
+    states, edges, initial = {}, {}, []
+    for line in text.splitlines():
+        m = _EDGE.match(line)
+        if m:
+            edges.setdefault(m.group(1), set()).add((m.group(3), m.group(2)))
+            continue
+        m = _NODE.match(line)
+        if m:
+            label = m.group(2).replace('\\"', '"').replace("\\n", "\n").replace("\\\\", "\\")
+            states[m.group(1)] = parse_state(label)
+            if "style = filled" in line:
+                initial.append(m.group(1))
+    return Graph(states, edges, initial, constants)
+
+
+# --- running TLC on a configuration ----------------------------------------------
+
+def explore(name: str, progress=sys.stderr) -> Graph:
+    """TLC on spec/<name>.tla with the constants of <name>.cfg, safety only, graph dumped."""
+    cfg = (SPEC / f"{name}.cfg").read_text()
+    keep = [ln for ln in cfg.splitlines() if not ln.startswith(("INVARIANT", "PROPERTY"))]
+    work = Path(tempfile.mkdtemp(prefix="tether-conf-"))
+    try:
+        for f in SPEC.glob("*.tla"):
+            shutil.copy(f, work / f.name)
+        (work / f"Conf{name}.tla").write_text(
+            f"---- MODULE Conf{name} ----\nEXTENDS {name}\n"
+            'ASSUME PrintT(<<"tether-constants", [width |-> Width, height |-> Height, cable |-> Cable, '
+            "request |-> Request, process |-> Process]>>)\n====\n")
+        (work / f"Conf{name}.cfg").write_text("\n".join(keep) + "\nINVARIANT TypeOKInv\n")
+        result = tlc.run_tlc(work / f"Conf{name}.tla", work / f"Conf{name}.cfg", workers=1,
+                             args=["-deadlock", "-dump", "dot,actionlabels", str(work / "graph"), "-fp", "0"],
+                             progress=progress)
+        if result.result != "ok":
+            raise ConformanceError(f"TLC on {name}: {result.result}: {result.meaning}")
+        out = result.output
+        start = out.index('<< "tether-constants"')
+        constants = parse_value(_balanced(out[start:]))[1]
+        return parse_dot((work / "graph.dot").read_text(), constants)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+def _balanced(text: str) -> str:
+    depth, k = 0, 0
+    while k < len(text):
+        if text.startswith("<<", k):
+            depth += 1
+            k += 2
+            continue
+        if text.startswith(">>", k):
+            depth -= 1
+            k += 2
+            if depth == 0:
+                return text[:k]
+            continue
+        k += 1
+    raise ConformanceError("unbalanced constants in TLC's output")
+
+
+# --- the abstraction function and its inverse ----------------------------------------
+
+@dataclass
+class Setting:
+    """The configuration's constants, as the model sees them."""
+
+    modules: list[int]
+    grid: Grid
+    requests: dict[str, Rec]
+    geometry: GridGeometry = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.geometry = GridGeometry(self.grid)
+
+    @staticmethod
+    def of(constants: Rec) -> Setting:
+        cable = constants["cable"]
+        modules = list(range(1, len(cable) + 1))
+        grid = Grid(constants["width"], constants["height"], {str(m): cable[m - 1] for m in modules})
+        requests = {r["id"]: r for r in constants["request"]}
+        return Setting(modules, grid, requests)
+
+
+_STATUS = {"queued": Status.QUEUED, "done": Status.DONE, "rejected": Status.REJECTED}
+
+
+def concretize(s: dict, setting: Setting) -> State:
+    """The model state that TLC state s describes."""
+    units, moves = {}, {}
+    for k in setting.modules:
+        mid, i = str(k), k - 1
+        path = tuple(tuple(c) for c in s["movePath"][i])
+        vid = None
+        if path:
+            vid = f"spec-{k}"  # never one commit_move hands out (v<n>)
+            moves[vid] = Move(vid, s["moveRequest"][i], mid, path, s["movePrec"][i], 0, 0.0, 0.0,
+                              started=0.0 if s["moveStarted"][i] else None)
+        owner = s["moduleOwner"][i]
+        units[mid] = Unit(mid, tuple(s["modulePos"][i]), None if owner == "nobody" else owner, vid,
+                          tuple(sorted(s["ownerQueue"][i])), tuple(sorted(s["othersQueue"][i])))
+    requests, inbox = {}, []
+    for seq, (rid, r) in enumerate(sorted(setting.requests.items())):
+        st = s["requestState"][rid]
+        if st == "new":
+            continue
+        attrs = parse_attributes(sorted(r["attrs"]))
+        attrs = frozenset() if isinstance(attrs, str) else attrs
+        if st == "committed":
+            own = units[str(r["module"])].move
+            status = Status.MOVING if own and moves[own].started is not None and moves[own].request == rid \
+                else Status.COMMITTED
+        elif st in ("illegal", "arrived"):
+            status = Status.PENDING
+            inbox.append(rid)
+        else:
+            status = _STATUS[st]
+        requests[rid] = Entry(rid, seq + 1, r["process"], str(r["module"]), tuple(r["dest"]), attrs,
+                              tuple(sorted(r["attrs"])), status,
+                              reason="illegal" if st == "illegal" else None,
+                              moves=tuple(v for v, mv in moves.items() if mv.request == rid))
+    return State(units, requests, moves, PROFILE, precedence=s["precIndex"], next_request=len(requests) + 1,
+                 next_move=len(moves) + 1, inbox=tuple(inbox))
+
+
+def abstract(state: State, setting: Setting) -> tuple:
+    """The abstraction function: a model state -> the spec's variables (canonical, hashable)."""
+    mods = [str(k) for k in setting.modules]
+    def move(mid):
+        u = state.units[mid]
+        return state.moves[u.move] if u.move else None
+    req_state, notified = [], set()
+    for rid in sorted(setting.requests):
+        e = state.requests.get(rid)
+        if e is None:
+            st = "new"
+        elif e.status is Status.PENDING:
+            st = "illegal" if e.reason else "arrived"
+        elif e.status in (Status.COMMITTED, Status.MOVING):
+            st = "committed"
+        else:
+            st = e.status.value
+            if e.status is Status.DONE and e.has(Attribute.NOTIFY):
+                notified.add(rid)
+        req_state.append((rid, st))
+    return (
+        ("modulePos", tuple(tuple(int(c) for c in state.units[m].at) for m in mods)),
+        ("moduleOwner", tuple(state.units[m].owner or "nobody" for m in mods)),
+        ("movePath", tuple(tuple(tuple(int(c) for c in p) for p in move(m).path) if move(m) else () for m in mods)),
+        ("moveStarted", tuple(bool(move(m) and move(m).started is not None) for m in mods)),
+        ("movePrec", tuple(move(m).precedence if move(m) else 0 for m in mods)),
+        ("moveRequest", tuple(move(m).request if move(m) else "none" for m in mods)),
+        ("ownerQueue", tuple(frozenset(state.units[m].owner_queue) for m in mods)),
+        ("othersQueue", tuple(frozenset(state.units[m].others_queue) for m in mods)),
+        ("requestState", tuple(req_state)),
+        ("precIndex", state.precedence),
+        ("notified", frozenset(notified)),
+        ("requestAge", tuple((rid, 0) for rid in sorted(setting.requests))),
+    )
+
+
+def canonical(s: dict) -> tuple:
+    """A parsed TLC state in the abstraction's canonical form."""
+    def fn(v):  # a function on modules prints as a tuple
+        return tuple(v)
+    return (
+        ("modulePos", tuple(tuple(c) for c in s["modulePos"])),
+        ("moduleOwner", fn(s["moduleOwner"])),
+        ("movePath", tuple(tuple(tuple(c) for c in p) for p in s["movePath"])),
+        ("moveStarted", fn(s["moveStarted"])),
+        ("movePrec", fn(s["movePrec"])),
+        ("moveRequest", fn(s["moveRequest"])),
+        ("ownerQueue", fn(s["ownerQueue"])),
+        ("othersQueue", fn(s["othersQueue"])),
+        ("requestState", tuple(sorted(s["requestState"].items))),
+        ("precIndex", s["precIndex"]),
+        ("notified", s["notified"]),
+        ("requestAge", tuple(sorted(s["requestAge"].items))),
+    )
+
+
+# --- successors -------------------------------------------------------------------
+
+def successors(state: State, setting: Setting) -> list[tuple[str, State]]:
+    """Every step the model allows from state: the scheduler's enabled actions
+    with all their parameters, and the environment's."""
+    geo = setting.geometry
+    out = []
+    for action in enabled_actions(state, geo, 0.0):
+        step = apply(state, action, 0.0)
+        assert step.enabled, (action, step.why)
+        out.append((action.name, step.state))
+    for rid, r in sorted(setting.requests.items()):
+        if rid not in state.requests:
+            req = Request(r["process"], str(r["module"]), tuple(r["dest"]), tuple(sorted(r["attrs"])), id=rid)
+            out.append(("SubmitRequest", submit_request(state, req, 0.0, geo.inside).state))
+    for vid, mv in state.moves.items():
+        if mv.started is not None:
+            out.append(("CompleteMove", complete_move(state, vid, 0.0).state))
+    return out
+
+
+@dataclass
+class Report:
+    name: str
+    states: int
+    edges: int
+    matched: int
+    problems: list[str]
+
+    @property
+    def ok(self) -> bool:
+        return not self.problems
+
+
+def check(graph: Graph, name: str = "", limit: int = 10, succ=successors) -> Report:
+    """Part (1) of the conformance check: at every TLC state, model == TLC."""
+    setting = Setting.of(graph.constants)
+    canon = {sid: canonical(s) for sid, s in graph.states.items()}
+    problems: list[str] = []
+    edges = matched = 0
+    for sid, s in graph.states.items():
+        model_state = concretize(s, setting)
+        back = abstract(model_state, setting)
+        if back != canon[sid]:
+            problems.append(f"state {sid}: the abstraction of its concretization differs:\n" + _diff(canon[sid], back))
+            continue
+        want = {(a, canon[t]) for a, t in graph.edges.get(sid, ())}
+        got = {(a, abstract(n, setting)) for a, n in succ(model_state, setting)}
+        edges += len(want)
+        matched += len(want & got)
+        if want != got:
+            problems.append(_explain(sid, canon[sid], want - got, got - want))
+        if len(problems) >= limit:
+            break
+    return Report(name, len(graph.states), edges, matched, problems)
+
+
+def _diff(a: tuple, b: tuple) -> str:
+    return "\n".join(f"    {k}: spec {va!r}\n    {'':{len(k)}}  model {vb!r}" for (k, va), (_, vb) in zip(a, b) if va != vb)
+
+
+def _explain(sid, s, missing, extra) -> str:
+    lines = [f"state {sid}:"]
+    for a, t in sorted(missing, key=str):
+        lines.append(f"  TLC has {a} -> a state the model does not reach:\n{_diff(s, t)}")
+    for a, t in sorted(extra, key=str):
+        lines.append(f"  the model takes {a} -> a state TLC does not have:\n{_diff(s, t)}")
+    return "\n".join(lines)
+
+
+class Walker:
+    """Drives the model from TLC's initial state, checking every step is an edge.
+
+    Used by the random runs below and by the Hypothesis state machine in
+    tests/test_conformance.py (which shrinks a failing run to a minimal one).
+    """
+
+    def __init__(self, graph: Graph) -> None:
+        self.graph = graph
+        self.setting = Setting.of(graph.constants)
+        self.by_canon = {canonical(s): sid for sid, s in graph.states.items()}
+        self.visited: set[tuple[str, str, str]] = set()
+        self.total = sum(len(v) for v in graph.edges.values())
+        self.reset()
+
+    def reset(self) -> None:
+        sid = self.graph.initial[0]
+        self.sid = sid
+        self.state = concretize(self.graph.states[sid], self.setting)
+
+    def options(self) -> list[tuple[str, State]]:
+        return successors(self.state, self.setting)
+
+    def take(self, label: str, nxt: State) -> None:
+        target = self.by_canon.get(abstract(nxt, self.setting))
+        if target is None or (label, target) not in self.graph.edges.get(self.sid, set()):
+            raise ConformanceError(f"the model's {label} from TLC state {self.sid} is not an edge of TLC's graph:\n"
+                                   + _diff(canonical(self.graph.states[self.sid]), abstract(nxt, self.setting)))
+        self.visited.add((self.sid, label, target))
+        self.sid, self.state = target, nxt
+
+    @property
+    def coverage(self) -> float:
+        return len(self.visited) / self.total if self.total else 1.0
+
+
+def random_runs(graph: Graph, runs: int = 200, depth: int = 40, seed: int = 0) -> Walker:
+    """Part (2) without shrinking: seeded random runs of the model; returns the walker (coverage)."""
+    import random
+    rng = random.Random(seed)
+    w = Walker(graph)
+    for _ in range(runs):
+        w.reset()
+        for _ in range(depth):
+            opts = w.options()
+            if not opts:
+                break
+            w.take(*rng.choice(opts))
+    return w
+
+
+def main(argv: Iterable[str] | None = None) -> int:
+    names = list(argv or sys.argv[1:]) or list(CONFIGURATIONS)
+    failed = False
+    print(f"{'configuration':<14} {'states':>7} {'edges':>7} {'matched':>8} {'random-run coverage':>20}  result")
+    for name in names:
+        graph = explore(name, progress=None)
+        rep = check(graph, name)
+        try:
+            cov = f"{random_runs(graph).coverage:.1%}"
+        except ConformanceError as exc:
+            cov, rep.problems = "-", rep.problems + [str(exc)]
+        print(f"{name:<14} {rep.states:>7} {rep.edges:>7} {rep.matched:>8} {cov:>20}  "
+              f"{'conforms' if rep.ok else 'DIFFERS'}")
+        for p in rep.problems:
+            print(p)
+        failed |= not rep.ok
+    return 1 if failed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,81 @@
+"""The model's scheduler on the spec's grid against TLC's state graph (MC2, fast slice).
+
+`make conformance` runs the same check on every conformance configuration.
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+
+import pytest
+from hypothesis import HealthCheck, settings
+from hypothesis import strategies as st
+from hypothesis.stateful import RuleBasedStateMachine, rule
+
+import tether.model.policy as policy
+from tether.runtime import conformance as C
+
+pytestmark = pytest.mark.skipif(shutil.which("java") is None, reason="TLC needs java")
+
+
+@pytest.fixture(scope="module")
+def mc2():
+    return C.explore("MC2", progress=None)
+
+
+def test_mc2_every_state_every_edge(mc2):
+    report = C.check(mc2, "MC2")
+    assert report.ok, "\n".join(report.problems)
+    assert report.matched == report.edges > 0
+    recorded = {m["name"]: m for m in json.load(open(C.SPEC / "models.json"))["models"]}
+    assert report.states == recorded["MC2"]["distinct_states"]
+
+
+def test_a_broken_model_is_caught_with_a_readable_diff(mc2, monkeypatch):
+    # Skip the IN_PROGRESS check of §3.3.2: start every committed move at once.
+    monkeypatch.setattr(policy, "startable", lambda *args, **kw: True)
+    report = C.check(mc2, "MC2", limit=3)
+    assert not report.ok
+    text = "\n".join(report.problems)
+    assert "the model takes StartMove -> a state TLC does not have" in text
+    assert "moveStarted: spec" in text
+
+
+def test_values_as_tlc_prints_them():
+    v = C.parse_value('[r1 |-> "new", r2 |-> <<1, -2>>, r3 |-> {"a", "b"}, r4 |-> TRUE, r5 |-> <<<<>>, <<>>>>]')
+    assert v["r1"] == "new" and v["r2"] == (1, -2) and v["r3"] == frozenset({"a", "b"})
+    assert v["r4"] is True and v["r5"] == ((), ())
+    f = C.parse_value('(1 :> "x" @@ 2 :> "y")')
+    assert f[1] == "x" and f[2] == "y"
+    s = C.parse_state('/\\ precIndex = -1\n/\\ notified = {"r1"}')
+    assert s == {"precIndex": -1, "notified": frozenset({"r1"})}
+
+
+GRAPH = {}
+
+
+class ModelWalk(RuleBasedStateMachine):
+    """Random runs of the model; every step must be an edge of TLC's graph.
+    Hypothesis shrinks a failing run to a minimal program."""
+
+    def __init__(self):
+        super().__init__()
+        self.walker = C.Walker(GRAPH["MC2"])
+
+    @rule(choice=st.integers(0, 50))
+    def step(self, choice):
+        options = self.walker.options()
+        if options:
+            self.walker.take(*options[choice % len(options)])
+
+    @rule()
+    def restart(self):  # always enabled, so the machine never runs out of rules
+        self.walker.reset()
+
+
+def test_random_model_runs_stay_on_tlc_edges(mc2):
+    GRAPH["MC2"] = mc2
+    ModelWalk.TestCase.settings = settings(max_examples=60, stateful_step_count=30, deadline=None,
+                                           suppress_health_check=[HealthCheck.too_slow])
+    ModelWalk.TestCase("runTest").runTest()

@@ -31,6 +31,7 @@ spec: $(STAMP)
 ## conformance: the model on the spec's grid against TLC's state graph of every conformance configuration
 conformance: $(STAMP)
 	$(PY) -m tether.runtime.conformance
+	$(PY) -m tether.runtime.tracecheck
 
 ## bench: benchmarks, tables and plots under bench/results/ (never pass/fail)
 bench: $(STAMP)

@@ -1,0 +1,130 @@
+"""TLC as the judge of the model's own runs on the spec's grid (issue 5).
+
+The model (scheduler + grid geometry) makes random runs from a
+configuration's initial state, choosing among its own enabled actions; each
+run's states, mapped by the abstraction function, become a trace. A trace
+module then steps TLC through every trace with the spec's ``Next``: a step
+that is not a ``Next`` step leaves TLC without a successor, which it
+reports as a deadlock (the last state of a trace stutters, so only a broken
+step deadlocks). So the model is not its own judge, nor is a dumped graph:
+TLC evaluates the spec's actions on the model's states.
+"""
+
+from __future__ import annotations
+
+import random
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+from tether.model.errors import TetherError
+from tether.runtime import tlc
+from tether.runtime.conformance import SPEC, Setting, abstract, concretize, successors
+
+VARS = ("modulePos", "moduleOwner", "movePath", "moveStarted", "movePrec", "moveRequest",
+        "ownerQueue", "othersQueue", "requestState", "precIndex", "notified", "requestAge")
+
+
+def tla(value: object) -> str:
+    """A canonical abstract value as TLA+ text."""
+    if isinstance(value, bool):
+        return "TRUE" if value else "FALSE"
+    if isinstance(value, int):
+        return str(value)
+    if isinstance(value, str):
+        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(value, frozenset):
+        return "{" + ", ".join(sorted(tla(v) for v in value)) + "}"
+    if isinstance(value, tuple):
+        return "<<" + ", ".join(tla(v) for v in value) + ">>"
+    raise TypeError(f"no TLA+ form for {value!r}")
+
+
+def state_text(canon: tuple) -> str:
+    """One abstract state as a TLA+ record of the spec's variables."""
+    fields = []
+    for name, value in canon:
+        if name in ("requestState", "requestAge"):  # functions on request ids: records
+            text = "[" + ", ".join(f"{rid} |-> {tla(v)}" for rid, v in value) + "]"
+        else:
+            text = tla(value)
+        fields.append(f"{name} |-> {text}")
+    return "[" + ", ".join(fields) + "]"
+
+
+def initial_model_state(name: str):
+    """The configuration's initial state, from a one-state TLC run (its constants and Init)."""
+    from tether.runtime.conformance import explore
+    graph = explore(name, progress=None)
+    setting = Setting.of(graph.constants)
+    return graph, setting, concretize(graph.states[graph.initial[0]], setting)
+
+
+def model_runs(setting: Setting, start, runs: int, depth: int, seed: int) -> list[list[tuple]]:
+    rng = random.Random(seed)
+    traces = []
+    for _ in range(runs):
+        state, trace = start, [abstract(start, setting)]
+        for _ in range(depth):
+            options = successors(state, setting)
+            if not options:
+                break
+            _, state = rng.choice(options)
+            trace.append(abstract(state, setting))
+        traces.append(trace)
+    return traces
+
+
+def trace_module(name: str, traces: list[list[tuple]]) -> str:
+    rows = ",\n  ".join("<<" + ", ".join(state_text(s) for s in tr) + ">>" for tr in traces)
+    assign = lambda k: " /\\ ".join(f"{v}{'' if k == 'init' else chr(39)} = Tr[t][{'1' if k == 'init' else 'i + 1'}].{v}"
+                                     for v in VARS)
+    return (f"---- MODULE Trace{name} ----\nEXTENDS {name}\nVARIABLES t, i\n"
+            f"Tr == <<\n  {rows}\n>>\n"
+            f"TraceInit == t \\in 1 .. Len(Tr) /\\ i = 1 /\\ {assign('init')}\n"
+            f"TraceNext == \\/ /\\ i < Len(Tr[t]) /\\ t' = t /\\ i' = i + 1\n"
+            f"                /\\ {assign('next')}\n"
+            f"                /\\ Next\n"
+            f"             \\/ /\\ i = Len(Tr[t]) /\\ UNCHANGED <<vars, t, i>>\n====\n")
+
+
+class TraceRejected(TetherError):
+    pass
+
+
+def check_traces(name: str, traces: list[list[tuple]]) -> tlc.TLCResult:
+    """Have TLC step through the traces with the spec's Next; raise if a step is not a Next step."""
+    cfg = (SPEC / f"{name}.cfg").read_text()
+    keep = [ln for ln in cfg.splitlines()
+            if not ln.startswith(("INVARIANT", "PROPERTY", "SPECIFICATION", "INIT", "NEXT"))]
+    work = Path(tempfile.mkdtemp(prefix="tether-trace-"))
+    try:
+        for f in SPEC.glob("*.tla"):
+            shutil.copy(f, work / f.name)
+        (work / f"Trace{name}.tla").write_text(trace_module(name, traces))
+        (work / f"Trace{name}.cfg").write_text("\n".join(keep) + "\nINIT TraceInit\nNEXT TraceNext\n")
+        result = tlc.run_tlc(work / f"Trace{name}.tla", work / f"Trace{name}.cfg", workers=1, progress=None)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    if result.result != "ok":
+        where = [ln for ln in result.output.splitlines() if ln.startswith(("/\\ t =", "/\\ i ="))][-2:]
+        raise TraceRejected(f"TLC refused a trace ({result.result}): {' '.join(where)}")
+    return result
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = list(argv or sys.argv[1:])
+    names = args or ["MC2", "MC3", "MCOwn"]
+    for name in names:
+        _, setting, start = initial_model_state(name)
+        traces = model_runs(setting, start, runs=100, depth=30, seed=1)
+        steps = sum(len(t) - 1 for t in traces)
+        result = check_traces(name, traces)
+        print(f"{name}: TLC accepted {len(traces)} model traces, {steps} steps "
+              f"({result.distinct_states} distinct trace states, {result.seconds:.1f} s)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

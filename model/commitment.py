@@ -44,15 +44,23 @@ def find_commitment(state: State, geo: Geometry, rid: str, now: float) -> Commit
     if u.owner is not None and u.owner != e.process:
         return Blocked(f"module {e.module} is owned by {u.owner}", (f"owner {u.owner}",))
     straight = e.has(Attribute.STRAIGHT_LINE)
-    first = geo.plan(e.module, u.at, e.to, placements(state, Perspective.COMMITTED, now, exclude=e.module), straight)
-    if first.found:
-        return Commitment(((e.module, first.path),), start_now=True, step=1)
-    if e.has(Attribute.IMMEDIATE):
-        return Blocked(f"immediate move cannot start now: {first.reason}", first.blockers)
+    # Step 2's world is step 1's with less in it (a module sweeping its path
+    # also covers its destination), so when step 2 finds nothing neither can
+    # step 1. Asking step 2 first skips step 1's time-dependent world for a
+    # blocked request; what is committed is exactly what steps 1, 2, 3 in
+    # that order would commit.
     static = placements(state, Perspective.STATIC, now)
     second = geo.plan(e.module, u.at, e.to, _without(static, e.module), straight)
     if second.found:
+        first = geo.plan(e.module, u.at, e.to, placements(state, Perspective.COMMITTED, now, exclude=e.module),
+                         straight)
+        if first.found:
+            return Commitment(((e.module, first.path),), start_now=True, step=1)
+        if e.has(Attribute.IMMEDIATE):
+            return Blocked(f"immediate move cannot start now: {first.reason}", first.blockers)
         return Commitment(((e.module, second.path),), start_now=False, step=2)
+    if e.has(Attribute.IMMEDIATE):
+        return Blocked(f"immediate move cannot start now: {second.reason}", second.blockers)
     if e.has(Attribute.NON_DISTURBING) or second.status is PlanStatus.OUTSIDE:
         return Blocked(second.reason or "no path", second.blockers)
     return _Cascade(state, geo, e, static).run(straight, second)

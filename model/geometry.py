@@ -92,9 +92,17 @@ class View:
         return all(self.reachable(c) for c in cs) and self.contour.path_free(cs)
 
     def hits(self, points: Sequence[Point]) -> tuple[str, ...]:
-        """The obstacle modules the path would hit (each tested on its own)."""
+        """The obstacle modules the path would hit (each tested on its own).
+
+        An obstacle's function is the minimum of its pieces (the ceiling
+        elsewhere), so the path is above it somewhere iff it is above one of
+        its pieces somewhere: each piece is tested alone, at the ends of the
+        interval it shares with each segment (both are linear there).
+        """
         cs = [self.centre(p) for p in points]
-        return tuple(mid for mid, _ in self.parts if not self.part(mid).path_free(cs))
+        segments = list(zip(cs, cs[1:])) if len(cs) > 1 else [(cs[0], cs[0])]
+        return tuple(mid for mid, parts in self.parts
+                     if any(_above_run(seg, part) for seg in segments for part in parts))
 
     def part(self, module_id: str) -> Contour:
         """One obstacle's own contour (the ceiling elsewhere)."""
@@ -110,6 +118,39 @@ class View:
         lo, hi = min(x0, x1), max(x0, x1)
         return tuple(mid for mid, _ in self.parts
                      if self.part(mid).minimum(lo, hi) < self.ymin - EPS)
+
+
+def _above_run(seg: tuple[Point, Point], run: tuple[Piece, ...]) -> bool:
+    """The centre moving along seg rises above one obstacle run somewhere.
+
+    A run is contiguous pieces, open at its two ends and continuous at its
+    joints (a joint is inside the forbidden region, unlike the run's ends).
+    """
+    (px, py), (qx, qy) = seg
+    if px == qx:  # a vertical segment: compare with the run's value at px
+        if not run[0][0] < px < run[-1][1]:
+            return False
+        for a, b, y0, y1 in run:
+            if a <= px <= b:
+                return max(py, qy) > y0 + (y1 - y0) * (px - a) / (b - a) + EPS
+        return False
+    return any(_above(seg, piece) for piece in run)
+
+
+def _above(seg: tuple[Point, Point], piece: Piece) -> bool:
+    """The centre moving along a non-vertical seg rises above the piece (open interval) somewhere."""
+    (px, py), (qx, qy) = seg
+    a, b, y0, y1 = piece
+    if px > qx:
+        px, py, qx, qy = qx, qy, px, py
+    u, v = max(a, px), min(b, qx)
+    if u >= v:
+        return False
+    slope = (qy - py) / (qx - px)
+    for x in (u, v):
+        if py + slope * (x - px) > y0 + (y1 - y0) * (x - a) / (b - a) + EPS:
+            return True
+    return False
 
 
 def _clamp(x: float, view: View) -> float:

@@ -79,9 +79,10 @@ def simulate(scenario: Scenario, tick: float = TICK) -> Run:
 
 
 def _anything_waits(state: State) -> bool:
-    """Ticks matter only when a committed move or a queued request could use them."""
-    return any(mv.started is None for mv in state.moves.values()) or any(
-        e.status is Status.QUEUED for e in state.requests.values())
+    """Ticks matter only to committed moves waiting to start: their IN_PROGRESS
+    world shrinks as moving modules advance. A blocked request's verdict
+    depends on the STATIC world only, which changes only with an action."""
+    return any(mv.started is None for mv in state.moves.values())
 
 
 def schedule_answer(scenario: Scenario) -> list[dict]:

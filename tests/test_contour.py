@@ -11,7 +11,7 @@ from tests.geometry_oracle import obstacle_region, overlap_area, shadow_poly, sw
 from tests.strategies import edges
 from tether.model.contour import Contour, envelope, envelope_incremental, flat_envelope, from_pieces, merge
 from tether.model.geometry import Obstacle, Stand, Sweep, view
-from tether.model.world import Module, Workspace
+from tether.model.world import Edge, Module, Workspace
 
 # Small integer worlds: touching happens often by chance, which is the point.
 CLEAR = 1e-4   # an overlap of more than this area is a collision for sure
@@ -90,13 +90,15 @@ def test_segment_free_agrees_with_shapely(sc, data):
             assert free
 
 
-@settings(max_examples=300, deadline=None)
+@settings(max_examples=500, deadline=None)
 @given(scene(), st.data())
 def test_hits_names_exactly_the_obstacles_touched(sc, data):
     ws, p, obstacles = sc
     v = view(ws, p, obstacles)
     a = data.draw(placed_point(p, ws))
-    b = data.draw(placed_point(p, ws))
+    b = data.draw(st.one_of(placed_point(p, ws),
+                            placed_point(p, ws).map(lambda q: (a[0], q[1])),   # along the own cable
+                            placed_point(p, ws).map(lambda q: (q[0], a[1]))))
     swept = swept_region(p, ws, a, b)
     hit = set(v.hits([a, b]))
     for ob in obstacles:
@@ -175,3 +177,23 @@ def test_touching_notches_leave_a_free_needle():
     assert c.value_at(39.999) == 5 and c.value_at(40.001) == 5
     assert not c.segment_free((30, 20), (50, 20))
     assert c.segment_free((40, 0), (40, 50))   # straight up the needle
+
+
+def test_a_vertical_motion_through_a_sweep_joint_is_a_hit():
+    from tether.model.geometry import _above_run
+    run = ((0.0, 10.0, 5.0, 5.0), (10.0, 20.0, 5.0, 8.0))   # flat, then a slope: joined at x = 10
+    assert _above_run(((10.0, 0.0), (10.0, 6.0)), run)       # rises above the joint value 5
+    assert not _above_run(((10.0, 0.0), (10.0, 5.0)), run)   # touches it
+    assert not _above_run(((0.0, 0.0), (0.0, 50.0)), run)    # the run's open end: outside
+
+
+def test_hits_at_the_joint_of_a_moving_obstacle():
+    ws = Workspace(1000, 800)
+    p = Module("p", (100, 100), Edge.SOUTH, (450, 100))
+    # o (north cable) sweeps right and up: its notch is flat, then slopes up from x = 450 (centre units).
+    o = Module("o", (100, 100), Edge.NORTH, (300, 500))
+    v = view(ws, p, [Obstacle(o, Sweep(((300, 500), (500, 700))))])
+    joint = 300 + 50 + 50          # o's right side at the start, plus p's half width
+    assert joint in v.contour.xs
+    assert "o" in v.hits([(joint, 100), (joint, 480)])
+    assert v.hits([(joint, 100), (joint, 350)]) == ()

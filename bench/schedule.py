@@ -79,6 +79,43 @@ def pct(xs: list[float], p: float) -> float:
     return xs[min(len(xs) - 1, int(math.ceil(p / 100 * len(xs))) - 1)]
 
 
+def pibt_peer(rows) -> list[str]:
+    """pymapf's PIBT (Okumura et al.) on a grid of the same size and agent count, per decision.
+
+    One PIBT step decides the next cell of every agent; one tether decision
+    commits (or refuses) one request with exact geometry, cascades included.
+    The grid has the cell's size at one module footprint (100 mm) per cell.
+    """
+    import pymapf
+    from pymapf.algorithms.pibt import _DistanceOracle, pibt_step
+    out = ["peer: pymapf PIBT, one step for all agents on a grid of the same size (100 mm cells):",
+           f"{'n':>5} {'grid':>7} {'PIBT step ms':>13} {'per agent ms':>13} {'tether p50 ms':>14} {'tether p99 ms':>14}"]
+    for n, p50, p99 in rows:
+        side = int(cell(n, 0)["workspace"]["width"] // 100)
+        grid = pymapf.GridMap([[0] * side for _ in range(side)])
+        rng = random.Random(n)
+        cells = [(x, y) for x in range(side) for y in range(side)]
+        starts = rng.sample(cells, n)
+        goals = dict(zip([f"a{i}" for i in range(n)], rng.sample(cells, n)))
+        names = list(goals)
+        positions = dict(zip(names, starts))
+        dist = _DistanceOracle(grid, goals)
+        prio = {a: rng.random() for a in names}
+        steps, t0 = 0, time.perf_counter()
+        while steps < 200:
+            nxt = pibt_step(grid, names, positions, goals, prio, dist, rng=rng)
+            if nxt is None:
+                break
+            for a in names:
+                prio[a] = 0.0 if nxt[a] == goals[a] else prio[a] + 1
+            positions = nxt
+            steps += 1
+        per = (time.perf_counter() - t0) / max(steps, 1)
+        out.append(f"{n:>5} {side:>3}x{side:<3} {per * 1e3:>13.3f} {per / n * 1e3:>13.4f} "
+                   f"{p50 * 1e3:>14.3f} {p99 * 1e3:>14.3f}")
+    return out
+
+
 def main() -> None:
     os.makedirs(RESULTS, exist_ok=True)
     lines = ["commit-decision latency (find_commitment, cascades included), random workloads:",
@@ -86,7 +123,7 @@ def main() -> None:
     rows = []
     for n in (8, 16, 32, 64, 128):
         samples, runs_done, cascades, total = [], 0, 0, 0
-        for seed in range(3 if n <= 32 else 1):
+        for seed in range(10 if n <= 16 else 3 if n <= 32 else 1):
             s, run = timed_decisions(workload(n, seed))
             samples += s
             commits = {}
@@ -105,6 +142,8 @@ def main() -> None:
     slope = sum((x - mx) * (y - my) for x, y in pts) / sum((x - mx) ** 2 for x, _ in pts)
     lines.append(f"growth exponent of p99 (n >= 16): {slope:.2f}   (the paper's bound: 3)")
 
+    lines.append("")
+    lines += pibt_peer(rows)
     lines.append("")
     lines.append("throughput, 8-module demo cell:")
     for label, kw in (("no ownership, 240 requests", dict(requests=240, seed=3, owning=False)),

@@ -4,11 +4,14 @@ The actions in :mod:`tether.model.scheduler` say what *may* happen; this
 module decides what *does*, as the daemon's control cycle: judge the
 requests that await a verdict (reject the illegal, start immediate ones or
 reject them when they cannot start now), start every committed move that is free in its
-IN_PROGRESS perspective (highest precedence first), then commit the first
-serviceable queued request that can be committed (oldest first: requests
-are served on availability, and among the available the one waiting
-longest goes first, the ageing rule that gives every satisfiable request
-its turn). Repeat until nothing is enabled.
+IN_PROGRESS perspective (highest precedence first), then commit one
+serviceable queued request. Requests are served on availability (§3.2):
+for each module, its oldest request that can be committed now (so within
+a module's queue the one waiting longest goes first, which gives every
+satisfiable request its turn); across modules, one whose move can start at
+once goes before one that must wait, since committing a waiting move first
+would put its path in the way of moves that could run now. Repeat until
+nothing is enabled.
 
 :func:`enabled_actions` lists every enabled action with its parameters, so
 the conformance tests can compare the model's choices with the spec's.
@@ -99,7 +102,8 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000) -> St
         if starts:
             state = take(start_move(state, starts[0], True, now))
             continue
-        committed = False
+        chosen = None
+        seen: set[str] = set()
         for e in state.queued():
             if state.units[e.module].move is not None:
                 state = note_waiting(state, e.id, f"module {e.module} is busy", (e.module,))
@@ -108,13 +112,18 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000) -> St
                 owner = state.units[e.module].owner
                 state = note_waiting(state, e.id, f"module {e.module} is owned by {owner}", (f"owner {owner}",))
                 continue
+            if e.module in seen:   # this module's oldest committable request is chosen already
+                continue
             c = find_commitment(state, geo, e.id, now)
             if isinstance(c, Blocked):
                 state = note_waiting(state, e.id, c.reason, c.blockers)
                 continue
-            state = take(commit_move(state, e.id, c, now))
-            committed = True
+            seen.add(e.module)
+            if chosen is None or (c.start_now and not chosen[1].start_now):
+                chosen = (e.id, c)
+            if c.start_now:
+                break
+        if chosen is None:
             break
-        if not committed:
-            break
+        state = take(commit_move(state, chosen[0], chosen[1], now))
     return Step(state, tuple(events), tuple(commands))

@@ -33,6 +33,10 @@ conformance: $(STAMP)
 	$(PY) -m tether.runtime.conformance
 	$(PY) -m tether.runtime.tracecheck
 
+## proofs: z3 proofs of the lemmas the model relies on, each with a wrong twin that must be refuted
+proofs: $(STAMP)
+	$(PY) proofs/run.py
+
 ## bench: benchmarks, tables and plots under bench/results/ (never pass/fail)
 bench: $(STAMP)
 	@mkdir -p bench/results

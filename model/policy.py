@@ -6,12 +6,13 @@ requests that await a verdict (reject the illegal, start immediate ones or
 reject them when they cannot start now), start every committed move that is free in its
 IN_PROGRESS perspective (highest precedence first), then commit one
 serviceable queued request. Requests are served on availability (§3.2):
-for each module, its oldest request that can be committed now (so within
-a module's queue the one waiting longest goes first, which gives every
-satisfiable request its turn); across modules, one whose move can start at
-once goes before one that must wait, since committing a waiting move first
-would put its path in the way of moves that could run now. Repeat until
-nothing is enabled.
+for each module, its oldest request that can be committed now, unless that
+one would have to wait and a younger one could start at once, in which
+case the younger goes first, at most PATIENCE times (ageing: a request
+passed over that often is served next, so every satisfiable request gets
+its turn); across modules, a move that can start at once goes before one
+that must wait, since committing a waiting move first would put its path
+in the way of moves that could run now. Repeat until nothing is enabled.
 
 :func:`enabled_actions` lists every enabled action with its parameters, so
 the conformance tests can compare the model's choices with the spec's.
@@ -25,9 +26,11 @@ from tether.model.attributes import Attribute
 from tether.model.commitment import Blocked, find_commitment
 from tether.model.events import Event
 from tether.model.planning import Geometry
-from tether.model.scheduler import (Commitment, Execute, Perspective, State, Status, Step, commit_move,
-                                    illegal, note_waiting, placements, reject_request,
+from tether.model.scheduler import (Commitment, Entry, Execute, Perspective, State, Status, Step, commit_move,
+                                    illegal, note_waiting, passed_over, placements, reject_request,
                                     start_move)
+
+PATIENCE = 3   # how often a request that must wait may be passed over by one that can run now
 
 
 @dataclass(frozen=True, slots=True)
@@ -102,8 +105,8 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000) -> St
         if starts:
             state = take(start_move(state, starts[0], True, now))
             continue
-        chosen = None
-        seen: set[str] = set()
+        best: dict[str, tuple[Entry, Commitment]] = {}      # per module: oldest committable
+        now_ok: dict[str, tuple[Entry, Commitment]] = {}    # per module: oldest that starts now
         for e in state.queued():
             if state.units[e.module].move is not None:
                 state = note_waiting(state, e.id, f"module {e.module} is busy", (e.module,))
@@ -112,18 +115,27 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000) -> St
                 owner = state.units[e.module].owner
                 state = note_waiting(state, e.id, f"module {e.module} is owned by {owner}", (f"owner {owner}",))
                 continue
-            if e.module in seen:   # this module's oldest committable request is chosen already
+            if e.module in now_ok:   # this module's choice is made
                 continue
             c = find_commitment(state, geo, e.id, now)
             if isinstance(c, Blocked):
                 state = note_waiting(state, e.id, c.reason, c.blockers)
                 continue
-            seen.add(e.module)
-            if chosen is None or (c.start_now and not chosen[1].start_now):
-                chosen = (e.id, c)
+            best.setdefault(e.module, (e, c))
             if c.start_now:
-                break
-        if chosen is None:
+                now_ok[e.module] = (e, c)
+        if not best:
             break
-        state = take(commit_move(state, chosen[0], chosen[1], now))
+        chosen = None
+        for mid, (e, c) in best.items():
+            pick = (e, c)
+            if not c.start_now and mid in now_ok and e.passed < PATIENCE:
+                pick = now_ok[mid]     # a move that can run now, while the oldest must wait
+            if chosen is None or (pick[1].start_now and not chosen[1].start_now):
+                chosen = pick
+        e, c = chosen
+        oldest = best[e.module][0]
+        if oldest.id != e.id:
+            state = passed_over(state, oldest.id)
+        state = take(commit_move(state, e.id, c, now))
     return Step(state, tuple(events), tuple(commands))

@@ -91,6 +91,7 @@ class Entry:
     reason: str | None = None         # why rejected, or what it waits for
     blockers: tuple[str, ...] = ()    # modules (or an owner) it waits for
     moves: tuple[str, ...] = ()       # the moves committed for it
+    passed: int = 0                   # times a younger request of its module went first (the policy's ageing)
 
     def has(self, attribute: Attribute) -> bool:
         return attribute in self.attributes
@@ -409,6 +410,12 @@ def complete_move(state: State, vid: str, now: float) -> Step:
     precedence = state.precedence if moves and any(m.request != WORLD for m in moves.values()) else 0
     new = replace(state, units=units, moves=moves, requests=requests, precedence=precedence)
     return Step(new, tuple(events))
+
+
+def passed_over(state: State, rid: str) -> State:
+    """Count that a younger request went first (the policy's ageing; not a spec action)."""
+    e = state.requests[rid]
+    return replace(state, requests={**state.requests, rid: replace(e, passed=e.passed + 1)})
 
 
 def note_waiting(state: State, rid: str, reason: str, blockers: tuple[str, ...]) -> State:

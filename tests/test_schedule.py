@@ -161,3 +161,18 @@ def test_trace_events_carry_the_required_fields():
                 "Notify": {"t", "request", "process"}, "Quiesce": {"t", "waiting"}}
     for e in trace(FIGURE1):
         assert required[e["action"]] <= set(e), e
+
+
+def test_a_request_that_must_wait_is_passed_over_only_a_few_times():
+    from tether.model.policy import PATIENCE
+    # m2 (moving at time 0) reaches down into x in [450, 550] twice; r1 wants m1
+    # there, so it would have to wait; r2..r8 are small moves m1 could start at once.
+    doc = cell([mod("m1", "south", (100, 150)),
+                mod("m2", "north", (500, 500))],
+               [{"process": "p1", "module": "m1", "to": [500, 150]}] +
+               [{"process": "p2", "module": "m1", "to": [100 + 10 * (k % 2), 150]} for k in range(1, 8)],
+               height=600)
+    doc["modules"][1]["path"] = [[500, 500], [500, 230], [500, 500], [500, 230], [500, 500]]
+    ev = trace(doc)
+    order = [c["request"] for c in actions(ev, "Commit") if c["module"] == "m1"]
+    assert "r1" in order and order.index("r1") <= PATIENCE

@@ -203,17 +203,29 @@ def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle]) ->
     notches: list[tuple[float, float, float, str]] = []
     sloped: list[Contour] = []
     parts: list[tuple[str, tuple[tuple[Piece, ...], ...]]] = []
+    fa, fb, fc, fd, tu, tv = frame.a, frame.b, frame.c, frame.d, frame.tu, frame.tv
+    turned = fb != 0
     for ob in obstacles:
         m = ob.module
         if m.id == module.id:
             continue
-        box = _boxer(frame, workspace, m)
-        if isinstance(ob.placement, Stand):
-            a, b, v = notch(box(ob.placement.at), hw, hh)
-            notches.append((a, b, v, m.id))
-            parts.append((m.id, (((a, b, v, v),),)))
+        pl = ob.placement
+        if type(pl) is Stand:
+            # The common case, inlined for speed: notch(virtual_box(...)) without the
+            # closure (test_contour checks view() against shapely, test_proofs the formulas).
+            x, y = pl.at[0] - m.tool[0], pl.at[1] - m.tool[1]
+            u, v = fa * x + fb * y + tu, fc * x + fd * y + tv
+            sx, sy = (m.size[1], m.size[0]) if turned else m.size
+            ox, oy = sx / 2.0 + cl, sy / 2.0 + cl
+            edge = frame.edge_to_virtual(m.cable)
+            left = (min(u - ox, 0.0) if edge is Edge.WEST else u - ox) - hw
+            right = (max(u + ox, frame.width) if edge is Edge.EAST else u + ox) + hw
+            val = (min(v - oy, 0.0) if edge is Edge.SOUTH else v - oy) - hh
+            notches.append((left, right, val, m.id))
+            parts.append((m.id, (((left, right, val, val),),)))
             continue
-        boxes = [box(p) for p in ob.placement.path]
+        box = _boxer(frame, workspace, m)
+        boxes = [box(p) for p in pl.path]
         segments = []
         for b0, b1 in zip(boxes, boxes[1:]):
             pieces = sweep_pieces(b0, b1, hw, hh)
@@ -223,7 +235,7 @@ def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle]) ->
                 notches.append((a, b, v, m.id))
             else:
                 sloped.append(from_pieces(lo, hi, ymax, pieces, m.id))
-        if len(boxes) == 1:
+        if len(boxes) == 1:  # a "path" of one point: standing there
             a, b, v = notch(boxes[0], hw, hh)
             notches.append((a, b, v, m.id))
             segments.append(((a, b, v, v),))

@@ -23,6 +23,7 @@ sys.path.insert(0, os.path.dirname(__file__))
 
 from workloads import PITCH, cell  # noqa: E402
 
+import tether.model.commitment as commitment  # noqa: E402
 import tether.model.policy as policy  # noqa: E402
 from tether.model.scenario import load_scenario  # noqa: E402
 from tether.runtime import demo  # noqa: E402
@@ -56,9 +57,12 @@ def workload(n: int, seed: int, per_module: int = 2) -> dict:
     return doc
 
 
-def timed_decisions(doc: dict) -> tuple[list[float], object]:
+def timed_decisions(doc: dict) -> tuple[list[float], list[float], object]:
+    """Every decision the policy asks for, and the fresh searches among them
+    (the rest are answered by the memo of time-independent refusals)."""
     samples: list[float] = []
-    real = policy.find_commitment
+    fresh: list[float] = []
+    real, real_find = policy.find_commitment, commitment._find
 
     def timed(*args, **kw):
         t0 = time.perf_counter()
@@ -66,12 +70,18 @@ def timed_decisions(doc: dict) -> tuple[list[float], object]:
         samples.append(time.perf_counter() - t0)
         return out
 
-    policy.find_commitment = timed
+    def timed_find(*args, **kw):
+        t0 = time.perf_counter()
+        out = real_find(*args, **kw)
+        fresh.append(time.perf_counter() - t0)
+        return out
+
+    policy.find_commitment, commitment._find = timed, timed_find
     try:
         run = simulate(load_scenario(doc))
     finally:
-        policy.find_commitment = real
-    return samples, run
+        policy.find_commitment, commitment._find = real, real_find
+    return samples, fresh, run
 
 
 def pct(xs: list[float], p: float) -> float:
@@ -119,13 +129,15 @@ def pibt_peer(rows) -> list[str]:
 def main() -> None:
     os.makedirs(RESULTS, exist_ok=True)
     lines = ["commit-decision latency (find_commitment, cascades included), random workloads:",
-             f"{'n':>5} {'decisions':>9} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} {'cascades':>8} {'done':>9}"]
+             f"{'n':>5} {'decisions':>9} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
+             f"{'fresh':>7} {'fresh p50':>9} {'fresh p99':>9} {'cascades':>8} {'done':>9}"]
     rows = []
     for n in (8, 16, 32, 64, 128):
-        samples, runs_done, cascades, total = [], 0, 0, 0
+        samples, fresh, runs_done, cascades, total = [], [], 0, 0, 0
         for seed in range(10 if n <= 16 else 3 if n <= 32 else 1):
-            s, run = timed_decisions(workload(n, seed))
+            s, f, run = timed_decisions(workload(n, seed))
             samples += s
+            fresh += f
             commits = {}
             for e in run.events:
                 if type(e).__name__ == "Commit":
@@ -135,7 +147,8 @@ def main() -> None:
             total += len(run.state.requests)
         rows.append((n, pct(samples, 50), pct(samples, 99)))
         lines.append(f"{n:>5} {len(samples):>9} {pct(samples, 50) * 1e3:>8.3f} {pct(samples, 99) * 1e3:>8.3f} "
-                     f"{max(samples) * 1e3:>8.3f} {cascades:>8} {runs_done:>4}/{total:<4}")
+                     f"{max(samples) * 1e3:>8.3f} {len(fresh):>7} {pct(fresh, 50) * 1e3:>9.3f} "
+                     f"{pct(fresh, 99) * 1e3:>9.3f} {cascades:>8} {runs_done:>4}/{total:<4}")
     pts = [(math.log(n), math.log(p99)) for n, _, p99 in rows if n >= 16]
     mx = sum(p[0] for p in pts) / len(pts)
     my = sum(p[1] for p in pts) / len(pts)

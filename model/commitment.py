@@ -18,7 +18,7 @@ action that commits it is :func:`tether.model.scheduler.commit_move`.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from tether.model.attributes import Attribute
 from tether.model.geometry import Placement, Stand, Sweep
@@ -34,9 +34,38 @@ class Blocked:
 
     reason: str
     blockers: tuple[str, ...] = ()
+    static: bool = False           # decided in the STATIC world alone (so it does not change with time)
 
 
-def find_commitment(state: State, geo: Geometry, rid: str, now: float) -> Commitment | Blocked:
+def find_commitment(state: State, geo: Geometry, rid: str, now: float,
+                    memo: dict | None = None) -> Commitment | Blocked:
+    """What §3.3.1 commits for request rid now, or why nothing.
+
+    ``memo`` (optional, the caller's) remembers refusals found without step
+    1: those depend only on where modules rest or are headed, who owns them
+    and which have planned moves, never on time, so the same question in
+    the same such world gets the same answer without a new search.
+    """
+    key = None
+    if memo is not None:
+        key = (rid, _fingerprint(state))
+        hit = memo.get(key)
+        if hit is not None:
+            return hit
+    result = _find(state, geo, rid, now)
+    if key is not None and isinstance(result, Blocked) and result.static:
+        if len(memo) > 4096:
+            memo.clear()
+        memo[key] = result
+    return result
+
+
+def _fingerprint(state: State) -> tuple:
+    return tuple((mid, u.at, u.owner, state.moves[u.move].path[-1] if u.move else None)
+                 for mid, u in state.units.items())
+
+
+def _find(state: State, geo: Geometry, rid: str, now: float) -> Commitment | Blocked:
     e = state.requests[rid]
     u = state.units[e.module]
     if u.move is not None:
@@ -60,9 +89,9 @@ def find_commitment(state: State, geo: Geometry, rid: str, now: float) -> Commit
             return Blocked(f"immediate move cannot start now: {first.reason}", first.blockers)
         return Commitment(((e.module, second.path),), start_now=False, step=2)
     if e.has(Attribute.IMMEDIATE):
-        return Blocked(f"immediate move cannot start now: {second.reason}", second.blockers)
+        return Blocked(f"immediate move cannot start now: {second.reason}", second.blockers, static=True)
     if e.has(Attribute.NON_DISTURBING) or second.status is PlanStatus.OUTSIDE:
-        return Blocked(second.reason or "no path", second.blockers)
+        return Blocked(second.reason or "no path", second.blockers, static=True)
     return _Cascade(state, geo, e, static).run(straight, second)
 
 
@@ -84,7 +113,7 @@ class _Cascade:
     def run(self, straight: bool, direct) -> Commitment | Blocked:
         path = self.visit(self.entry.module, self.entry.to, straight, direct)
         if isinstance(path, Blocked):
-            return path
+            return replace(path, static=True)
         self.chain.append((self.entry.module, path))
         return Commitment(tuple(self.chain), start_now=False, step=3)
 

@@ -114,10 +114,30 @@ class View:
         raise KeyError(module_id)
 
     def splitters(self, x0: float, x1: float) -> tuple[str, ...]:
-        """Obstacles whose contour dips below the lowest reachable centre between x0 and x1 (virtual)."""
+        """Obstacles whose contour dips below the lowest reachable centre between x0 and x1 (virtual).
+
+        Each obstacle alone: one of its pieces goes below ``ymin`` where it
+        overlaps [x0, x1] (its limits at the ends of the overlap bound it,
+        the piece being linear).
+        """
         lo, hi = min(x0, x1), max(x0, x1)
-        return tuple(mid for mid, _ in self.parts
-                     if self.part(mid).minimum(lo, hi) < self.ymin - EPS)
+        floor = self.ymin - EPS
+        out = []
+        for mid, parts in self.parts:
+            for run in parts:
+                if any(_dips(piece, lo, hi, floor) for piece in run):
+                    out.append(mid)
+                    break
+        return tuple(out)
+
+
+def _dips(piece: Piece, lo: float, hi: float, floor: float) -> bool:
+    a, b, y0, y1 = piece
+    u, v = max(a, lo), min(b, hi)
+    if u > v or (u == v and not a < u < b):
+        return False
+    at = lambda x: y0 + (y1 - y0) * (x - a) / (b - a)
+    return min(at(u), at(v)) < floor
 
 
 def _above_run(seg: tuple[Point, Point], run: tuple[Piece, ...]) -> bool:

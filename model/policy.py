@@ -84,8 +84,11 @@ def apply(state: State, action: Action, now: float) -> Step:
     raise ValueError(f"unknown action {action.name}")
 
 
-def advance(state: State, geo: Geometry, now: float, limit: int = 100_000) -> Step:
-    """Take enabled actions by the policy until none is left (one control cycle)."""
+def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo: dict | None = None) -> Step:
+    """Take enabled actions by the policy until none is left (one control cycle).
+
+    ``memo``: the caller's dict, kept across cycles, for find_commitment's
+    time-independent refusals."""
     events: list[Event] = []
     commands: list[Execute] = []
 
@@ -117,7 +120,7 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000) -> St
                 continue
             if e.module in now_ok:   # this module's choice is made
                 continue
-            c = find_commitment(state, geo, e.id, now)
+            c = find_commitment(state, geo, e.id, now, memo)
             if isinstance(c, Blocked):
                 state = note_waiting(state, e.id, c.reason, c.blockers)
                 continue

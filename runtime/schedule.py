@@ -48,6 +48,7 @@ def simulate(scenario: Scenario, tick: float = TICK) -> Run:
         state = step.state
         events.extend(step.events)
     makespan = 0.0
+    memo: dict = {}
     while True:
         now = clock.now()
         for done in sim.poll_completed():
@@ -56,7 +57,7 @@ def simulate(scenario: Scenario, tick: float = TICK) -> Run:
             state = step.state
             events.extend(step.events)
             makespan = max(makespan, done.t)
-        step = advance(state, geo, now)
+        step = advance(state, geo, now, memo=memo)
         state = step.state
         events.extend(step.events)
         for cmd in step.commands:

@@ -93,10 +93,11 @@ class SchedulerMachine(RuleBasedStateMachine):
         self.state = initial_state(self.scenario)
         self.now = 0.0
         self.events = []
+        self.memo = {}     # the daemon keeps find_commitment's memo across cycles; so do we
         self.cycle()
 
     def cycle(self):
-        step = advance(self.state, self.geo, self.now)
+        step = advance(self.state, self.geo, self.now, memo=self.memo)
         self.state = step.state
         self.events.extend(step.events)
         for cmd in step.commands:   # commands start motions now

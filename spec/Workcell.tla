@@ -231,7 +231,7 @@ InitSearch == [ok |-> TRUE, moves |-> << >>, at |-> [n \in Module |-> StaticPos(
 
 RECURSIVE Visit(_, _, _, _, _), VisitAll(_, _, _)
 
-\* Node: module k must reach d for process p.  model: commitment.visit
+\* Node: module k must reach d for process p.  model: commitment._Cascade.visit
 Visit(k, d, p, straight, s) ==
     LET s1 == [s EXCEPT !.visited = @ \cup {k}]
         Free(n) == n \notin s1.visited /\ Displaceable(n, p)
@@ -249,7 +249,7 @@ Visit(k, d, p, straight, s) ==
        ELSE [s2 EXCEPT !.moves = Append(@, <<k, path>>), !.at[k] = d]
 
 \* Children, one after the other; the first failure fails the search.
-\* model: commitment.visit_all
+\* model: the loop over the children in commitment._Cascade.visit
 VisitAll(seq, p, s) ==
     IF seq = << >> \/ ~s.ok THEN s
     ELSE LET o == Head(seq)

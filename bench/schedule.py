@@ -158,18 +158,26 @@ def main() -> None:
     lines.append("")
     lines += pibt_peer(rows)
     lines.append("")
-    lines.append("throughput, 8-module demo cell:")
-    for label, kw in (("no ownership, 240 requests", dict(requests=240, seed=3, owning=False)),
-                      ("with ownership (make run's cell), 300 requests", dict(requests=300, seed=7, owning=True))):
-        scenario = demo.demo_scenario(kw["requests"], kw["seed"], owning=kw["owning"])
+    lines.append("throughput, 8-module demo cell (cables on all four edges), 240 requests from 3 processes, 10 seeds:")
+    ratios, speedups = [], []
+    for seed in range(1, 11):
+        scenario = demo.demo_scenario(240, seed, owning=False)
         run = simulate(scenario)
         s = demo.summarise(scenario, run)
-        lines.append(f"  {label}: done {s['done']}/{s['requests']}, makespan {s['makespan']:.2f} s, "
-                     f"lower bound {s['lower_bound']:.2f} s (x{s['makespan'] / s['lower_bound']:.2f}), "
-                     f"serial {s['serial']:.2f} s (speed-up {s['serial'] / s['makespan']:.2f}x), "
-                     f"{s['displacements']} displacements in {s['cascades']} cascades")
-        if not kw["owning"]:
+        ratios.append(s["makespan"] / s["lower_bound"])
+        speedups.append(s["serial"] / s["makespan"])
+        lines.append(f"  seed {seed:>2}: done {s['done']}/{s['requests']}, makespan {s['makespan']:6.2f} s, "
+                     f"lower bound {s['lower_bound']:6.2f} s (x{ratios[-1]:.2f}), serial {s['serial']:7.2f} s "
+                     f"(speed-up {speedups[-1]:.2f}x), {s['displacements']} displacements")
+        if seed == 3:
             demo.gantt(scenario, run, os.path.join(RESULTS, "schedule-gantt.png"))
+    lines.append(f"  makespan / lower bound: mean {sum(ratios) / len(ratios):.2f}, range {min(ratios):.2f}-{max(ratios):.2f}; "
+                 f"speed-up over serial: mean {sum(speedups) / len(speedups):.2f}x, worst {min(speedups):.2f}x")
+    scenario = demo.demo_scenario(300, 7, owning=True)
+    run = simulate(scenario)
+    s = demo.summarise(scenario, run)
+    lines.append(f"  make run's cell (ownership, 300 requests): done {s['done']}/{s['requests']}, makespan {s['makespan']:.2f} s, "
+                 f"x{s['makespan'] / s['lower_bound']:.2f} the lower bound, speed-up {s['serial'] / s['makespan']:.2f}x")
     report = "\n".join(lines)
     print(report)
     with open(os.path.join(RESULTS, "schedule.txt"), "w") as fh:

@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from tether.model.contour import EPS
-from tether.model.geometry import Obstacle, Placement, Stand, Sweep, View, view
+from tether.model.geometry import Obstacle, Placement, Sweep, View, view
 from tether.model.kinematics import Profile
 from tether.model.planner import Plan, plan
 from tether.model.world import Module, Point, Workspace
@@ -110,6 +110,3 @@ class ContourGeometry:
         candidates.sort()
         return v.point_of_interest(candidates[0][1])
 
-
-def stand_all(modules: Mapping[str, Point]) -> dict[str, Placement]:
-    return {mid: Stand(at) for mid, at in modules.items()}

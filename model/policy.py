@@ -20,15 +20,13 @@ the conformance tests can compare the model's choices with the spec's.
 
 from __future__ import annotations
 
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 
-from tether.model.attributes import Attribute
 from tether.model.commitment import Blocked, find_commitment
 from tether.model.events import Event
 from tether.model.planning import Geometry
-from tether.model.scheduler import (Commitment, Entry, Execute, Perspective, State, Status, Step, commit_move,
-                                    illegal, note_waiting, passed_over, placements, reject_request,
-                                    start_move)
+from tether.model.scheduler import (Commitment, Entry, Execute, Perspective, State, Step, commit_move,
+                                    note_waiting, passed_over, placements, reject_request, start_move)
 
 PATIENCE = 3   # how often a request that must wait may be passed over by one that can run now
 

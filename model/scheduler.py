@@ -21,13 +21,13 @@ the same or lower precedence stand where they are.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 from enum import Enum
 
 from tether.model.attributes import Attribute, parse_attributes
 from tether.model.events import Commit, Complete, Event, Notify, Reject, Start, Submit
 from tether.model.geometry import Placement, Stand, Sweep
-from tether.model.kinematics import Profile, path_time, remaining_path
+from tether.model.kinematics import Profile, path_time, position_at, remaining_path
 from tether.model.world import Point, Request, Scenario
 
 
@@ -138,7 +138,6 @@ class State:
         if u.move is not None:
             mv = self.moves[u.move]
             if mv.started is not None:
-                from tether.model.kinematics import position_at
                 return position_at(self.profile, mv.path, now - mv.started)
         return u.at
 

@@ -16,7 +16,7 @@ import sys
 from collections import defaultdict
 
 from tether.model.events import Commit, Complete, Reject, Start
-from tether.model.kinematics import Profile
+from tether.model.kinematics import Profile, path_time
 from tether.model.scenario import load_scenario
 from tether.model.scheduler import Status
 from tether.model.world import Scenario
@@ -103,8 +103,7 @@ def summarise(scenario: Scenario, run: Run) -> dict:
                 a = last[e.module]
                 own[e.module] += profile.segment_time(((a[0] - e.at[0]) ** 2 + (a[1] - e.at[1]) ** 2) ** 0.5)
             last[e.module] = e.at
-    serial = sum(profile.path_time_of(c.path) if hasattr(profile, "path_time_of") else _path_time(profile, c.path)
-                 for c in commits)
+    serial = sum(path_time(profile, c.path) for c in commits)
     bound = max(own.values(), default=0.0)
     return {"requests": len(st.requests), "done": by_status["done"], "rejected": by_status["rejected"],
             "waiting": by_status["queued"] + by_status["committed"] + by_status["moving"],
@@ -112,11 +111,6 @@ def summarise(scenario: Scenario, run: Run) -> dict:
             "cascades": len(cascades), "deepest": max((len(cs) for cs in cascades), default=1),
             "makespan": run.makespan, "lower_bound": bound, "serial": serial,
             "reject_reasons": _reasons(run)}
-
-
-def _path_time(profile: Profile, path) -> float:
-    from tether.model.kinematics import path_time
-    return path_time(profile, path)
 
 
 def _reasons(run: Run) -> dict[str, int]:

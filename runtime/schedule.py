@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 from tether.model.events import Event, Quiesce
 from tether.model.planning import ContourGeometry
 from tether.model.policy import advance
-from tether.model.scheduler import State, Status, complete_move, initial_state, submit_request
+from tether.model.scheduler import State, complete_move, initial_state, submit_request
 from tether.model.world import Scenario
 from tether.runtime.clock import ManualClock
 from tether.runtime.controller import SimulatedController

@@ -314,13 +314,18 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> S
         return disabled(state, f"module {e.module} is owned by {root.owner}")
     if not immediate and rid not in state.serviceable(e.module):
         return disabled(state, f"request {rid} is not serviceable")
+    displaced: list[str] = []
     for mid, path in commitment.chain[:-1]:
-        u = state.units.get(mid)
-        if u is None or u.move is not None or (u.owner is not None and u.owner != e.process):
-            return disabled(state, f"module {mid} may not be displaced")
+        why = displacement_refusal(state, e, mid, displaced)
+        if why:
+            return disabled(state, why)
+        displaced.append(mid)
     for mid, path in commitment.chain:
         if path[0] != state.units[mid].at:
             return disabled(state, f"the path for {mid} does not start where it is")
+    why = own_path_refusal(e, commitment.chain[-1][1])
+    if why:
+        return disabled(state, why)
     precedence = state.precedence - 1
     units, moves = dict(state.units), dict(state.moves)
     events: list[Event] = []
@@ -352,6 +357,38 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> S
     new = replace(state, units=units, moves=moves, requests={**state.requests, rid: entry},
                   precedence=precedence, next_move=n, inbox=_without(state.inbox, rid))
     return Step(new, tuple(events), tuple(commands))
+
+
+MAX_SEGMENTS = 3   # §5: every destination is reachable with at most three segments
+
+
+def displacement_refusal(state: State, e: Entry, module: str, displaced: list[str]) -> str | None:
+    """Why ``module`` may not be displaced for request ``e`` (§3.3.1: only
+    modules with no planned move, not owned by another process; never for a
+    non_disturbing request; once per cascade), or None."""
+    u = state.units.get(module)
+    if u is None:
+        return f"unknown module {module}"
+    if e.has(Attribute.NON_DISTURBING):
+        return f"a non_disturbing request displaced {module}"
+    if module in displaced:
+        return f"module {module} is displaced twice in one cascade"
+    if u.move is not None:
+        return f"module {module} is displaced but already has a planned move"
+    if u.owner is not None and u.owner != e.process:
+        return f"module {module}, owned by {u.owner}, is displaced for {e.process}"
+    return None
+
+
+def own_path_refusal(e: Entry, path: tuple[Point, ...]) -> str | None:
+    """Why ``path`` cannot be request ``e``'s own move (§3.1, §5), or None."""
+    if len(path) > MAX_SEGMENTS + 1:
+        return f"a path of {len(path) - 1} segments (at most {MAX_SEGMENTS})"
+    if abs(path[-1][0] - e.to[0]) > 1e-9 or abs(path[-1][1] - e.to[1]) > 1e-9:
+        return f"the path ends at [{path[-1][0]:g}, {path[-1][1]:g}], not at the destination [{e.to[0]:g}, {e.to[1]:g}]"
+    if e.has(Attribute.STRAIGHT_LINE) and len(path) > 2:
+        return f"a straight_line request moved along {len(path) - 1} segments"
+    return None
 
 
 def start_move(state: State, vid: str, free: bool, now: float) -> Step:

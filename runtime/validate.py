@@ -45,16 +45,15 @@ from tether.model.kinematics import path_time, position_at
 from tether.model.planning import ContourGeometry
 from tether.model.policy import startable
 from tether.model.scenario import scenario_from_json
-from tether.model.scheduler import (WORLD, Commitment, Entry, Move, Perspective, State, Status, commit_move,
-                                    complete_move, initial_state, placements, reject_request, start_move,
-                                    submit_request)
+from tether.model.scheduler import (MAX_SEGMENTS, WORLD, Commitment, Entry, Move, Perspective, State, Status,
+                                    commit_move, complete_move, displacement_refusal, initial_state,
+                                    own_path_refusal, placements, reject_request, start_move, submit_request)
 from tether.model.world import Point, Request, Scenario
 
 SAMPLE = 0.005       # s of trace time between collision samples
 TIME_TOL = 1e-6      # relative tolerance on kinematic times
 POS_TOL = 1e-6       # relative tolerance on positions (mm)
 OVERLAP_TOL = 1e-6   # overlaps thinner than this (mm) count as touching
-MAX_SEGMENTS = 3     # paper §5: at most three segments
 
 ACTIONS = ("Submit", "Reject", "Commit", "Start", "Complete", "Notify", "Quiesce")
 
@@ -425,7 +424,7 @@ class _Replay:
         u = self.state.units.get(module)
         if u is None:
             raise here.broken(f"unknown module {module}")
-        if len(path) > MAX_SEGMENTS + 1:
+        if len(path) > MAX_SEGMENTS + 1:   # for any move of a cascade, not only the request's own
             raise here.broken(f"a path of {len(path) - 1} segments (at most {MAX_SEGMENTS})")
         if path[0] != u.at:
             raise here.broken(f"the path starts at {_show(path[0])}, not where {module} is ({_show(u.at)})")
@@ -444,23 +443,17 @@ class _Replay:
             self._displacement(here, e, link)
             self.cascade.append(link)
             return
-        if not _same_point(path[-1], e.to):
-            raise here.broken(f"the path ends at {_show(path[-1])}, not at the destination {_show(e.to)}")
-        if e.has(Attribute.STRAIGHT_LINE) and len(path) > 2:
-            raise here.broken(f"a straight_line request moved along {len(path) - 1} segments")
+        why = own_path_refusal(e, path)
+        if why:
+            raise here.broken(why)
         chain, self.cascade = self.cascade + [link], []
         self._commit_chain(here, e, chain, precedence, t)
 
     def _displacement(self, here: _Here, e: Entry, link: _Link) -> None:
-        u = self.state.units[link.module]
-        if e.has(Attribute.NON_DISTURBING):
-            raise here.broken(f"a non_disturbing request displaced {link.module}")
-        if any(prev.module == link.module for prev in self.cascade):
-            raise here.broken(f"module {link.module} is displaced twice in one cascade")
-        if u.move is not None:
-            raise here.broken(f"module {link.module} is displaced but already has a planned move")
-        if u.owner is not None and u.owner != e.process:
-            raise here.broken(f"module {link.module}, owned by {u.owner}, is displaced for {e.process}")
+        # The model's rule, checked at the displacement's own event.
+        why = displacement_refusal(self.state, e, link.module, [prev.module for prev in self.cascade])
+        if why:
+            raise here.broken(why)
 
     def _commit_chain(self, here: _Here, e: Entry, chain: list[_Link], precedence: int, t: float) -> None:
         immediate = e.has(Attribute.IMMEDIATE)

@@ -70,11 +70,6 @@ class Contour:
     def __len__(self) -> int:
         return len(self.yl)
 
-    def pieces(self) -> Iterable[tuple[float, float, float, float, str | None]]:
-        xs = self.xs
-        for i in range(len(self.yl)):
-            yield xs[i], xs[i + 1], self.yl[i], self.yr[i], self.src[i]
-
     # --- evaluation -------------------------------------------------------
 
     def _on_piece(self, i: int, x: float) -> float:
@@ -139,16 +134,6 @@ class Contour:
         if len(points) == 1:
             return points[0][1] <= self.value_at(points[0][0]) + EPS
         return all(self.segment_free(points[i], points[i + 1]) for i in range(len(points) - 1))
-
-    def sources_below(self, x0: float, x1: float, y: float) -> tuple[str, ...]:
-        """Obstacles whose pieces of the envelope dip below y between x0 and x1."""
-        if x0 > x1:
-            x0, x1 = x1, x0
-        found: list[str] = []
-        for a, b, ya, yb, s in self.pieces():
-            if s is not None and a <= x1 and b >= x0 and min(ya, yb) < y - EPS and s not in found:
-                found.append(s)
-        return tuple(found)
 
 
 # --- building ---------------------------------------------------------------

@@ -104,15 +104,6 @@ class View:
         return tuple(mid for mid, parts in self.parts
                      if any(_above_run(seg, part) for seg in segments for part in parts))
 
-    def part(self, module_id: str) -> Contour:
-        """One obstacle's own contour (the ceiling elsewhere)."""
-        for mid, segments in self.parts:
-            if mid == module_id:
-                ceiling = self.ymax
-                lo, hi = self.contour.lo, self.contour.hi
-                return envelope([from_pieces(lo, hi, ceiling, seg, mid) for seg in segments])
-        raise KeyError(module_id)
-
     def splitters(self, x0: float, x1: float) -> tuple[str, ...]:
         """Obstacles whose contour dips below the lowest reachable centre between x0 and x1 (virtual).
 
@@ -182,33 +173,21 @@ def virtual_box(frame: Frame, workspace: Workspace, module: Module, at: Point) -
 
     Built unclipped (footprint grown by the clearance, the cable side pushed
     to its edge) so that it moves linearly with the module; clipping to the
-    workspace would change nothing any module inside could touch.
+    workspace would change nothing any module inside could touch. Written
+    out (no Rect, no Frame methods) because view() calls it once per
+    obstacle and via point.
     """
-    return _boxer(frame, workspace, module)(at)
-
-
-def _boxer(frame: Frame, workspace: Workspace, module: Module):
-    """A fast at -> virtual box function for one obstacle in one frame."""
     cl = workspace.clearance
-    hx, hy = frame.size_to_virtual(module.size)
-    hx, hy = hx / 2.0 + cl, hy / 2.0 + cl
-    tx, ty = module.tool
-    a, b, c, d, tu, tv = frame.a, frame.b, frame.c, frame.d, frame.tu, frame.tv
+    sx, sy = (module.size[1], module.size[0]) if frame.b != 0 else module.size
+    ox, oy = sx / 2.0 + cl, sy / 2.0 + cl
+    x, y = at[0] - module.tool[0], at[1] - module.tool[1]
+    u = frame.a * x + frame.b * y + frame.tu
+    v = frame.c * x + frame.d * y + frame.tv
     edge = frame.edge_to_virtual(module.cable)
-    width, height = frame.width, frame.height
-
-    def box(at: Point) -> Box:
-        x, y = at[0] - tx, at[1] - ty
-        u, v = a * x + b * y + tu, c * x + d * y + tv
-        x0, x1, y0, y1 = u - hx, u + hx, v - hy, v + hy
-        if edge is Edge.SOUTH:
-            return (x0, x1, min(y0, 0.0), y1)
-        if edge is Edge.NORTH:
-            return (x0, x1, y0, max(y1, height))
-        if edge is Edge.WEST:
-            return (min(x0, 0.0), x1, y0, y1)
-        return (x0, max(x1, width), y0, y1)
-    return box
+    return (min(u - ox, 0.0) if edge is Edge.WEST else u - ox,
+            max(u + ox, frame.width) if edge is Edge.EAST else u + ox,
+            min(v - oy, 0.0) if edge is Edge.SOUTH else v - oy,
+            max(v + oy, frame.height) if edge is Edge.NORTH else v + oy)
 
 
 def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle]) -> View:
@@ -223,29 +202,17 @@ def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle]) ->
     notches: list[tuple[float, float, float, str]] = []
     sloped: list[Contour] = []
     parts: list[tuple[str, tuple[tuple[Piece, ...], ...]]] = []
-    fa, fb, fc, fd, tu, tv = frame.a, frame.b, frame.c, frame.d, frame.tu, frame.tv
-    turned = fb != 0
     for ob in obstacles:
         m = ob.module
         if m.id == module.id:
             continue
         pl = ob.placement
         if type(pl) is Stand:
-            # The common case, inlined for speed: notch(virtual_box(...)) without the
-            # closure (test_contour checks view() against shapely, test_proofs the formulas).
-            x, y = pl.at[0] - m.tool[0], pl.at[1] - m.tool[1]
-            u, v = fa * x + fb * y + tu, fc * x + fd * y + tv
-            sx, sy = (m.size[1], m.size[0]) if turned else m.size
-            ox, oy = sx / 2.0 + cl, sy / 2.0 + cl
-            edge = frame.edge_to_virtual(m.cable)
-            left = (min(u - ox, 0.0) if edge is Edge.WEST else u - ox) - hw
-            right = (max(u + ox, frame.width) if edge is Edge.EAST else u + ox) + hw
-            val = (min(v - oy, 0.0) if edge is Edge.SOUTH else v - oy) - hh
+            left, right, val = notch(virtual_box(frame, workspace, m, pl.at), hw, hh)
             notches.append((left, right, val, m.id))
             parts.append((m.id, (((left, right, val, val),),)))
             continue
-        box = _boxer(frame, workspace, m)
-        boxes = [box(p) for p in pl.path]
+        boxes = [virtual_box(frame, workspace, m, p) for p in pl.path]
         segments = []
         for b0, b1 in zip(boxes, boxes[1:]):
             pieces = sweep_pieces(b0, b1, hw, hh)

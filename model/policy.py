@@ -102,9 +102,9 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
             continue
         ahead = sorted((mv for mv in state.moves.values() if mv.started is None),
                        key=lambda mv: (-mv.precedence, mv.rank))
-        starts = [mv.id for mv in ahead if startable(state, geo, mv.id, now)]
-        if starts:
-            state = take(start_move(state, starts[0], True, now))
+        first = next((mv.id for mv in ahead if startable(state, geo, mv.id, now)), None)
+        if first is not None:
+            state = take(start_move(state, first, True, now))
             continue
         best: dict[str, tuple[Entry, Commitment]] = {}      # per module: oldest committable
         now_ok: dict[str, tuple[Entry, Commitment]] = {}    # per module: oldest that starts now

@@ -331,16 +331,18 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> S
     events: list[Event] = []
     commands: list[Execute] = []
     n = state.next_move
-    finish = now
+    # Predicted times (an explanation, a safe estimate): a move that waits can
+    # start once every move planned before it has ended; the cascade's moves
+    # run one after another in post-order.
+    finish = max((mv.predicted_finish for mv in state.moves.values()), default=now)
+    finish = max(finish, now)
     ids = []
     for rank, (mid, path) in enumerate(commitment.chain):
         vid = f"v{n}"
         n += 1
-        t = path_time(state.profile, path)
-        start = max(now, _predicted_start(state, mid, path, now), finish if rank else now)
         started = now if (commitment.start_now and rank == len(commitment.chain) - 1) else None
-        mv = Move(vid, rid, mid, tuple(path), precedence, rank, start if started is None else now,
-                  (start if started is None else now) + t, started)
+        start = now if started is not None else finish
+        mv = Move(vid, rid, mid, tuple(path), precedence, rank, start, start + path_time(state.profile, path), started)
         finish = mv.predicted_finish
         moves[vid] = mv
         units[mid] = replace(units[mid], move=vid)
@@ -500,11 +502,3 @@ def _finish_request(state: State, e: Entry, status: Status, reason: str | None) 
     return replace(state, units=units, requests={**state.requests, e.id: replace(e, status=status, reason=reason)},
                    inbox=_without(state.inbox, e.id))
 
-
-def _predicted_start(state: State, module: str, path, now: float) -> float:
-    """A committed move can start once the planned moves before it have ended:
-    the latest predicted finish of the moves already planned (a safe estimate)."""
-    latest = now
-    for mv in state.moves.values():
-        latest = max(latest, mv.predicted_finish)
-    return latest

@@ -10,7 +10,7 @@ a point, and each obstacle forbids the region above a flat notch.
 
 Two forms: the brief's (box inside the workspace, shadow unclipped), and the
 code's (view() builds the notch from the *unclipped* virtual box of
-geometry._boxer, while the shadows that really collide are clipped to the
+geometry.virtual_box, while the shadows that really collide are clipped to the
 workspace; the planning module is reachable, its footprint inside).
 """
 

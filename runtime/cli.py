@@ -21,7 +21,6 @@ from tether.runtime.plan import plan_answer
 from tether.runtime.schedule import schedule_answer
 from tether.runtime.validate import validate_answer
 
-Answer = Callable[[object], object]
 
 
 def _documents(text: str) -> Iterator[tuple[int, str]] | None:
@@ -34,10 +33,6 @@ def _documents(text: str) -> Iterator[tuple[int, str]] | None:
     except json.JSONDecodeError:
         return None  # a pretty-printed single document
     return iter(lines)
-
-
-def _answer_one(doc: object, answer: Callable) -> object:
-    return answer(load_scenario(doc))
 
 
 def _trace_lines(scenario) -> str:
@@ -53,7 +48,7 @@ def serve(text: str, answer: Callable, out: TextIO, err: TextIO, raw: bool = Fal
             err.write(f"tether: input is not valid JSON: {exc}\n")
             return 2
         try:
-            result = _answer_one(doc, answer)
+            result = answer(load_scenario(doc))
         except TetherError as exc:
             err.write(f"tether: {exc}\n")
             return 2
@@ -63,7 +58,7 @@ def serve(text: str, answer: Callable, out: TextIO, err: TextIO, raw: bool = Fal
     dumps, loads = json.dumps, json.loads
     for number, line in lines:
         try:
-            result = _answer_one(loads(line), answer)
+            result = answer(load_scenario(loads(line)))
         except json.JSONDecodeError as exc:
             result, status = {"error": f"line {number}: not valid JSON: {exc}"}, 1
         except TetherError as exc:

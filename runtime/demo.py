@@ -178,14 +178,13 @@ def picture(scenario: Scenario, run: Run, path: str) -> None:
     fig, ax = plt.subplots(figsize=(8, 6.4))
     ax.add_patch(Rectangle((0, 0), ws.width, ws.height, facecolor="#F4F1EA", edgecolor="#333", linewidth=1.5))
     palette = ["#4C78A8", "#F58518", "#54A24B", "#E45756", "#72B7B2", "#B279A2", "#FF9DA6", "#9D755D"]
-    final = {m.id: u.at for m, u in zip(scenario.modules, run.state.units.values())}
     for k, m in enumerate(scenario.modules):
         color = palette[k % len(palette)]
         for e in run.events:
             if isinstance(e, Commit) and e.module == m.id:
                 xs, ys = zip(*e.path)
                 ax.plot(xs, ys, color=color, alpha=0.18, linewidth=1)
-        at = final[m.id]
+        at = run.state.units[m.id].at
         s = m.shadow(ws, at)
         f = m.footprint(at)
         ax.add_patch(Rectangle((s.x0, s.y0), s.width, s.height, facecolor=color, alpha=0.18, edgecolor="none"))

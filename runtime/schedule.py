@@ -64,8 +64,6 @@ def simulate(scenario: Scenario, tick: float = TICK) -> Run:
             sim.execute(cmd.module, list(cmd.path), scenario.profile)
         moving = [mv for mv in state.moves.values() if mv.started is not None]
         if not moving:
-            if sim.poll_completed():  # zero-length moves complete at once
-                raise AssertionError("completions outside a motion")
             if not step.events and not step.commands:
                 break
             continue

@@ -7,7 +7,14 @@
    destination) and whose children are the idle modules obstructing the
    node's path. A child's destination is the nearest place that clears the
    swept paths of the whole tree so far (so the moves of one cascade may run
-   in any order), retracting along its own cable first.
+   in any order), retracting along its own cable first, and that the child
+   can reach around the modules that cannot be displaced: among the places
+   clear of every module if there is one, else among those clear of the
+   fixed ones (the child then displaces the others there in turn). The
+   children go farthest displacement first: a module that must travel far
+   (typically past a neighbour on its own cable edge, which it cannot pass)
+   takes the nearer ones along as its own children, where the nearer one,
+   moved first, would have stood in its way. Ties go by module order.
    Modules of finished subtrees stand at their new places, ancestors where
    they are now. Post-order gives the moves. Only modules with no planned
    move, not owned by another process, may be displaced (§3.3.1).
@@ -126,6 +133,18 @@ class _Cascade:
         return (mid not in self.tree and u.move is None
                 and (u.owner is None or u.owner == self.entry.process))
 
+    def destination(self, o: str) -> Point | None:
+        """Where to displace o now (spec: DisplacementDestination)."""
+        world = self.world(o)
+        fixed = {k: v for k, v in world.items() if not self.displaceable(k)}
+        return self.geo.displacement(o, self.state.units[o].at, world, self.reserved, fixed)
+
+    def child_key(self, o: str) -> tuple[float, int]:
+        """Children's order: farthest displacement first, then module order (spec: ChildKey)."""
+        at, dest = self.state.units[o].at, self.destination(o)
+        far = 0.0 if dest is None else abs(dest[0] - at[0]) + abs(dest[1] - at[1])
+        return (-far, self.order[o])
+
     def visit(self, mid: str, goal: Point, straight: bool, direct=None) -> tuple[Point, ...] | Blocked:
         geo, at = self.geo, self.state.units[mid].at
         world = self.world(mid)
@@ -140,13 +159,14 @@ class _Cascade:
             return Blocked(f"{direct.reason}; no displacement helps: {around.reason}",
                            around.blockers or direct.blockers)
         self.reserved.append((mid, Sweep(around.path)))
-        children = sorted((o for o in geo.hits(mid, around.path, world) if self.displaceable(o)),
-                          key=self.order.__getitem__)
+        children = [o for o in geo.hits(mid, around.path, world) if self.displaceable(o)]
+        if len(children) > 1:
+            children.sort(key=self.child_key)
         for o in children:
             if not self.displaceable(o):   # joined the tree in an earlier child's subtree
                 continue
             self.tree.add(o)
-            dest = geo.displacement(o, self.state.units[o].at, self.world(o), self.reserved)
+            dest = self.destination(o)
             if dest is None:
                 return Blocked(f"{direct.reason}; no place to displace {o} to", (o,))
             sub = self.visit(o, dest, False)

@@ -130,16 +130,23 @@ class Grid:
         """spec: DisplacementKey"""
         return (abs(c[0] - frm[0]) + abs(c[1] - frm[1])) * 10000 + c[0] * 100 + c[1]
 
-    def displacement_destination(self, o: str, frm: Cell, at: Mapping[str, Cell], reserved: set[Cell]) -> Cell:
+    def displacement_destination(self, o: str, frm: Cell, at: Mapping[str, Cell], fixed: set[str],
+                                 reserved: set[Cell]) -> Cell:
         """spec: DisplacementDestination"""
-        taken = set(reserved)
-        for n, c in at.items():
+        fixed_blocked: set[Cell] = set()
+        for n in fixed:
             if n != o:
-                taken |= self.shadow(n, c)
-        ok = [c for c in self.cells() if not (self.shadow(o, c) & taken)]
-        if not ok:
-            return NO_CELL
-        return min(ok, key=lambda c: self.displacement_key(frm, c))
+                fixed_blocked |= self.shadow(n, at[n])
+        for among in (set(at), fixed):
+            taken = set(reserved)
+            for n in among:
+                if n != o:
+                    taken |= self.shadow(n, at[n])
+            ok = [c for c in self.cells()
+                  if not (self.shadow(o, c) & taken) and self.plan_path(o, frm, c, fixed_blocked, False)]
+            if ok:
+                return min(ok, key=lambda c: self.displacement_key(frm, c))
+        return NO_CELL
 
 
 @dataclass(frozen=True, slots=True)
@@ -178,12 +185,12 @@ class GridGeometry:
         sw = self.grid.swept(module, [_cell(p) for p in path])
         return tuple(mid for mid, pl in placements.items() if mid != module and self._cells(mid, pl) & sw)
 
-    def displacement(self, module: str, at, placements, clear: Sequence[tuple[str, Sweep]]):
+    def displacement(self, module: str, at, placements, clear: Sequence[tuple[str, Sweep]], fixed):
         reserved: set[Cell] = set()
         for mid, sw in clear:
             reserved |= self._cells(mid, sw)
         where = {mid: _cell(pl.at) for mid, pl in placements.items() if isinstance(pl, Stand)}
-        dest = self.grid.displacement_destination(module, _cell(at), where, reserved)
+        dest = self.grid.displacement_destination(module, _cell(at), where, set(fixed) & set(where), reserved)
         return None if dest == NO_CELL else dest
 
 

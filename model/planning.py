@@ -42,10 +42,14 @@ class Geometry(Protocol):
         """The placed modules that the module moving along ``path`` would hit."""
 
     def displacement(self, module: str, at: Point, placements: Placements,
-                     clear: Sequence[tuple[str, Sweep]]) -> Point | None:
-        """A good place to displace the module to: free of the placements and of
-        the swept regions in ``clear``, nearest first, retracting along its own
-        cable first (§3.3.1 step 3). None when there is no such place."""
+                     clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:
+        """A good place to displace the module to (§3.3.1 step 3): the nearest,
+        retracting along its own cable first, that is clear of the swept
+        regions in ``clear`` and of the modules as placed, and that the module
+        can reach around the ``fixed`` modules (those that cannot be displaced
+        in turn). Failing that, the nearest such place clear of the fixed
+        modules only (the others there are displaced in turn). None when
+        there is no such place."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -92,7 +96,16 @@ class ContourGeometry:
         return self._view(module, placements).hits(path)
 
     def displacement(self, module: str, at: Point, placements: Placements,
-                     clear: Sequence[tuple[str, Sweep]]) -> Point | None:
+                     clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:
+        for world in (placements, fixed):
+            for place in self._places(module, at, world, clear):
+                if self.plan(module, at, place, fixed).found:
+                    return place
+        return None
+
+    def _places(self, module: str, at: Point, placements: Placements,
+                clear: Sequence[tuple[str, Sweep]]) -> list[Point]:
+        """Candidate resting places that clear ``placements`` and ``clear``, nearest first."""
         v = self._view(module, placements, clear)
         c = v.contour
         x, y = v.centre(at)
@@ -105,8 +118,5 @@ class ContourGeometry:
                 # Retracting first: time to retract, then to move across.
                 cost = self.profile.segment_time(abs(y - h)) + self.profile.segment_time(abs(bx - x))
                 candidates.append((cost, (bx, h)))
-        if not candidates:
-            return None
         candidates.sort()
-        return v.point_of_interest(candidates[0][1])
-
+        return [v.point_of_interest(p) for _, p in candidates]

@@ -36,7 +36,7 @@ from tether.model.errors import TetherError
 from tether.runtime import tlc
 
 SPEC = Path(__file__).resolve().parent.parent / "spec"
-CONFIGURATIONS = ("MC2", "MC3", "MCOwn")
+CONFIGURATIONS = ("MC2", "MC3", "MCEdge", "MCOwn")
 PROFILE = Profile.from_pairs([[1.0, 1.0]])   # times are irrelevant on the grid
 
 
@@ -395,7 +395,9 @@ def check(graph: Graph, name: str = "", limit: int = 10, succ=successors) -> Rep
 
 
 def _diff(a: tuple, b: tuple) -> str:
-    return "\n".join(f"    {k}: spec {va!r}\n    {'':{len(k)}}  model {vb!r}" for (k, va), (_, vb) in zip(a, b) if va != vb)
+    """The variables a step changes: before, then after."""
+    return "\n".join(f"    {k}: before {va!r}\n    {'':{len(k)}}  after  {vb!r}"
+                     for (k, va), (_, vb) in zip(a, b) if va != vb)
 
 
 def _explain(sid, s, missing, extra) -> str:

@@ -115,7 +115,7 @@ def check_traces(name: str, traces: list[list[tuple]]) -> tlc.TLCResult:
 
 def main(argv: list[str] | None = None) -> int:
     args = list(argv or sys.argv[1:])
-    names = args or ["MC2", "MC3", "MCOwn"]
+    names = args or ["MC2", "MC3", "MCEdge", "MCOwn"]
     for name in names:
         _, setting, start = initial_model_state(name)
         traces = model_runs(setting, start, runs=100, depth=30, seed=1)

@@ -144,16 +144,26 @@ DisplacementKey(from, c) ==
     (Abs(c[1] - from[1]) + Abs(c[2] - from[2])) * 10000 + c[1] * 100 + c[2]
 
 \* Where to displace module o: the best-ranked cell whose shadow avoids the
-\* reserved cells and every other module as placed in at; NoCell if none.
+\* reserved cells and every other module as placed in at, and that o can
+\* reach around the fixed modules (those that cannot be displaced in turn);
+\* failing that, the best-ranked such cell avoiding the fixed modules only
+\* (the others there are displaced in turn); NoCell if none.
 \* model: grid.displacement_destination
-DisplacementDestination(o, from, at, reserved) ==
-    LET taken == reserved \cup UNION {Shadow(n, at[n]) : n \in Module \ {o}}
-        ok == {c \in Cell : Shadow(o, c) \cap taken = {}}
-    IN IF ok = {} THEN NoCell
-       ELSE CHOOSE c \in ok : \A c2 \in ok : DisplacementKey(from, c) <= DisplacementKey(from, c2)
+DisplacementDestination(o, from, at, fixed, reserved) ==
+    LET fixedBlocked == UNION {Shadow(n, at[n]) : n \in fixed \ {o}}
+        Ok(among) == {c \in Cell : /\ Shadow(o, c) \cap (reserved \cup UNION {Shadow(n, at[n]) : n \in among \ {o}}) = {}
+                                   /\ PlanPath(o, from, c, fixedBlocked, FALSE) # << >>}
+        Best(S) == CHOOSE c \in S : \A c2 \in S : DisplacementKey(from, c) <= DisplacementKey(from, c2)
+    IN IF Ok(Module) # {} THEN Best(Ok(Module))
+       ELSE IF Ok(fixed) # {} THEN Best(Ok(fixed))
+       ELSE NoCell
 
-RECURSIVE SortedSeq(_)
-SortedSeq(S) == IF S = {} THEN << >> ELSE <<Min(S)>> \o SortedSeq(S \ {Min(S)})
+\* The elements of S in increasing order of key[x] (keys distinct).
+RECURSIVE SortedBy(_, _)
+SortedBy(S, key) ==
+    IF S = {} THEN << >>
+    ELSE LET x == CHOOSE x \in S : \A y \in S : key[x] <= key[y]
+         IN <<x>> \o SortedBy(S \ {x}, key)
 
 -----------------------------------------------------------------------------
 VARIABLES
@@ -221,8 +231,10 @@ InProgressBlocked(m, prec) == UNION {InProgressArea(n, prec) : n \in Module \ {m
 (* touch.  A node's path avoids everybody if it can; otherwise a free      *)
 (* module (displaceable: no planned move, not owned by another process;   *)
 (* not yet in the tree) is ignored when planning it, and the free modules *)
-(* that path then hits are its children, displaced in module order to     *)
-(* destinations chosen by DisplacementDestination.                        *)
+(* that path then hits are its children, displaced to destinations       *)
+(* chosen by DisplacementDestination, farthest displacement first (ties:    *)
+(* module order), so that a module that must travel past a neighbour takes *)
+(* the neighbour along as its own child.                                   *)
 (***************************************************************************)
 Displaceable(n, p) == ~Planned(n) /\ moduleOwner[n] \in {NoProcess, p}
 
@@ -230,6 +242,19 @@ InitSearch == [ok |-> TRUE, moves |-> << >>, at |-> [n \in Module |-> StaticPos(
                visited |-> {}, reserved |-> {}]
 
 RECURSIVE Visit(_, _, _, _, _), VisitAll(_, _, _)
+
+\* The modules that may not be displaced for process p in search state s.
+Fixed(p, s) == {n \in Module : ~(n \notin s.visited /\ Displaceable(n, p))}
+
+\* Where o would be displaced to now.  model: commitment._Cascade.destination
+Destination(o, p, s) == DisplacementDestination(o, modulePos[o], s.at, Fixed(p, s), s.reserved)
+
+\* Children's order: farthest displacement (Manhattan) first, then module
+\* order.  model: commitment._Cascade.child_key
+ChildKey(o, p, s) ==
+    LET dd == Destination(o, p, s)
+        far == IF dd = NoCell THEN 0 ELSE Abs(dd[1] - modulePos[o][1]) + Abs(dd[2] - modulePos[o][2])
+    IN -far * 1000 + o
 
 \* Node: module k must reach d for process p.  model: commitment._Cascade.visit
 Visit(k, d, p, straight, s) ==
@@ -243,7 +268,10 @@ Visit(k, d, p, straight, s) ==
                 ELSE PlanPath(k, modulePos[k], d, UNION {Shadow(n, s1.at[n]) : n \in fixed}, straight)
         sw == Swept(k, path)
         obstructing == {n \in Module \ {k} : Free(n) /\ Shadow(n, s1.at[n]) \cap sw # {}}
-        s2 == VisitAll(SortedSeq(obstructing), p, [s1 EXCEPT !.reserved = @ \cup sw])
+        s1r == [s1 EXCEPT !.reserved = @ \cup sw]
+        order == IF Cardinality(obstructing) <= 1 THEN SortedBy(obstructing, [n \in obstructing |-> n])
+                 ELSE SortedBy(obstructing, [n \in obstructing |-> ChildKey(n, p, s1r)])
+        s2 == VisitAll(order, p, s1r)
     IN IF path = << >> THEN [s1 EXCEPT !.ok = FALSE]
        ELSE IF ~s2.ok THEN s2
        ELSE [s2 EXCEPT !.moves = Append(@, <<k, path>>), !.at[k] = d]
@@ -253,7 +281,7 @@ Visit(k, d, p, straight, s) ==
 VisitAll(seq, p, s) ==
     IF seq = << >> \/ ~s.ok THEN s
     ELSE LET o == Head(seq)
-             dd == DisplacementDestination(o, modulePos[o], s.at, s.reserved)
+             dd == Destination(o, p, s)
          IN IF o \in s.visited THEN VisitAll(Tail(seq), p, s)
             ELSE IF dd = NoCell THEN [s EXCEPT !.ok = FALSE]
             ELSE VisitAll(Tail(seq), p, Visit(o, dd, p, FALSE, s))

@@ -1,4 +1,4 @@
-"""The model's scheduler on the spec's grid against TLC's state graph (MC2, fast slice).
+"""The model's scheduler on the spec's grid against TLC's state graph (MC2 and MCEdge, fast slice).
 
 `make conformance` runs the same check on every conformance configuration.
 """
@@ -13,6 +13,7 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, rule
 
+import tether.model.commitment as commitment
 import tether.model.policy as policy
 from tether.runtime import conformance as C
 
@@ -32,6 +33,27 @@ def test_mc2_every_state_every_edge(mc2):
     assert report.states == recorded["MC2"]["distinct_states"]
 
 
+@pytest.fixture(scope="module")
+def mcedge():
+    return C.explore("MCEdge", progress=None)
+
+
+def test_mcedge_every_state_every_edge(mcedge):
+    report = C.check(mcedge, "MCEdge")
+    assert report.ok, "\n".join(report.problems)
+    assert report.matched == report.edges > 0
+
+
+def test_children_in_module_order_disagree_with_the_spec(mcedge, monkeypatch):
+    # The displacement search's children in plain module order: on one cable
+    # edge the lower module goes first and then stands in the upper one's
+    # way, so the model finds no cascade where the spec commits one.
+    monkeypatch.setattr(commitment._Cascade, "child_key", lambda self, o: self.order[o])
+    report = C.check(mcedge, "MCEdge", limit=3)
+    assert not report.ok
+    assert "CommitMove" in "\n".join(report.problems)
+
+
 def test_a_broken_model_is_caught_with_a_readable_diff(mc2, monkeypatch):
     # Skip the IN_PROGRESS check of §3.3.2: start every committed move at once.
     monkeypatch.setattr(policy, "startable", lambda *args, **kw: True)
@@ -39,7 +61,7 @@ def test_a_broken_model_is_caught_with_a_readable_diff(mc2, monkeypatch):
     assert not report.ok
     text = "\n".join(report.problems)
     assert "the model takes StartMove -> a state TLC does not have" in text
-    assert "moveStarted: spec" in text
+    assert "moveStarted: before" in text
 
 
 def test_values_as_tlc_prints_them():

@@ -52,6 +52,48 @@ def test_figure1_cascade_runs_in_post_order():
     assert ev[-1]["action"] == "Quiesce" and ev[-1]["waiting"] == []
 
 
+# Two modules on one cable edge cannot pass each other. m1 (north) goes to
+# (100, 300): its shadow crosses both west cables, so m2 and m3 must both go
+# down, and m3 must pass the place where m2 stands now.
+SAME_EDGE = cell([mod("m1", "north", (450, 500)), mod("m2", "west", (200, 250)), mod("m3", "west", (200, 370))],
+                 [{"process": "p1", "module": "m1", "to": [100, 300]}])
+
+
+def test_the_farther_displacement_goes_first_and_takes_its_neighbour_along():
+    ev = trace(SAME_EDGE)
+    commits = actions(ev, "Commit")
+    assert [c["module"] for c in commits] == ["m2", "m3", "m1"]
+    done = {e["module"]: e["at"] for e in actions(ev, "Complete")}
+    assert done["m1"] == [100.0, 300.0]
+    assert done["m2"][1] < done["m3"][1] < 250      # still in order along the edge, both below m1
+    assert ev[-1]["waiting"] == []
+
+
+def test_in_module_order_the_nearer_neighbour_would_block_the_farther(monkeypatch):
+    import tether.model.commitment as commitment
+    monkeypatch.setattr(commitment._Cascade, "child_key", lambda self, o: self.order[o])
+    ev = trace(SAME_EDGE)
+    assert actions(ev, "Commit") == []
+    assert ev[-1]["waiting"][0]["request"] == "r1"
+
+
+# m5 (west) goes up past m6 (west, above it). The nearest place clear of
+# everything for m6 is below m5, which m6 cannot reach past m5; so m6 goes up
+# to where m7 (north) stands in the way, and m7 is displaced in turn.
+PAST_A_NEIGHBOUR = cell([mod("m5", "west", (200, 170)), mod("m6", "west", (200, 300)),
+                         mod("m7", "north", (100, 500))],
+                        [{"process": "p1", "module": "m5", "to": [200, 330]}])
+
+
+def test_a_displacement_destination_is_one_the_module_can_reach():
+    ev = trace(PAST_A_NEIGHBOUR)
+    commits = actions(ev, "Commit")
+    assert [c["module"] for c in commits] == ["m7", "m6", "m5"]
+    done = {e["module"]: e["at"] for e in actions(ev, "Complete")}
+    assert done["m5"] == [200.0, 330.0] and done["m6"][1] > 330
+    assert ev[-1]["waiting"] == []
+
+
 def test_non_disturbing_waits_instead_of_displacing():
     doc = json.loads(json.dumps(FIGURE1))
     doc["requests"][0]["attributes"] = ["non_disturbing"]

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import heapq
 from bisect import bisect_left, bisect_right
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
 # Overlaps thinner than this (mm) count as touching. Keeps floating-point
@@ -106,6 +106,27 @@ class Contour:
             if u < v:
                 best = min(best, self._on_piece(p, u), self._on_piece(p, v))
         return best
+
+    def minimum_from(self, x0: float) -> Callable[[float], float]:
+        """x1 -> minimum(x0, x1), each in O(log n) after O(n log n) once: the
+        minima from x0 to every breakpoint on either side, accumulated."""
+        xs, lo_j, hi_j = self.xs, bisect_right(self.xs, x0) - 1, bisect_left(self.xs, x0)
+        right, acc, prev = [], float("inf"), x0      # right[k]: minimum(x0, xs[hi_j + k])
+        for j in range(hi_j, len(xs)):
+            acc, prev = min(acc, self.minimum(prev, xs[j])), xs[j]
+            right.append(acc)
+        left, acc, prev = [], float("inf"), x0       # left[k]: minimum(xs[lo_j - k], x0)
+        for j in range(lo_j, -1, -1):
+            acc, prev = min(acc, self.minimum(xs[j], prev)), xs[j]
+            left.append(acc)
+
+        def m(x1: float) -> float:
+            if x1 >= x0:
+                k = bisect_right(xs, x1) - 1          # last breakpoint <= x1
+                return self.minimum(x0, x1) if k < hi_j else min(right[k - hi_j], self.minimum(xs[k], x1))
+            k = bisect_left(xs, x1)                   # first breakpoint >= x1
+            return self.minimum(x1, x0) if k > lo_j else min(left[lo_j - k], self.minimum(x1, xs[k]))
+        return m
 
     def segment_free(self, p: tuple[float, float], q: tuple[float, float]) -> bool:
         """True when the straight motion of the centre from p to q stays under f."""

@@ -190,15 +190,20 @@ def virtual_box(frame: Frame, workspace: Workspace, module: Module, at: Point) -
             max(v + oy, frame.height) if edge is Edge.NORTH else v + oy)
 
 
-def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle]) -> View:
-    """Build the planning module's view of the world; O(n log n) in the obstacles."""
+def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle],
+         memo: dict | None = None) -> View:
+    """Build the planning module's view of the world; O(n log n) in the obstacles.
+
+    ``memo`` (optional, the caller's, one per planning module): each
+    obstacle's contribution by (obstacle, placement), which depends on
+    nothing else, so views of worlds that differ in a few modules share
+    the work for the rest."""
     frame = Frame.of(module.cable, workspace)
     w, h = frame.size_to_virtual(module.size)
     cl = workspace.clearance
     hw, hh = w / 2.0 + cl, h / 2.0 + cl
     xmin, xmax = w / 2.0, frame.width - w / 2.0
     ymin, ymax = h / 2.0, frame.height - h / 2.0
-    lo, hi = 0.0, frame.width
     notches: list[tuple[float, float, float, str]] = []
     sloped: list[Contour] = []
     parts: list[tuple[str, tuple[tuple[Piece, ...], ...]]] = []
@@ -206,28 +211,41 @@ def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle]) ->
         m = ob.module
         if m.id == module.id:
             continue
-        pl = ob.placement
-        if type(pl) is Stand:
-            left, right, val = notch(virtual_box(frame, workspace, m, pl.at), hw, hh)
-            notches.append((left, right, val, m.id))
-            parts.append((m.id, (((left, right, val, val),),)))
-            continue
-        boxes = [virtual_box(frame, workspace, m, p) for p in pl.path]
-        segments = []
-        for b0, b1 in zip(boxes, boxes[1:]):
-            pieces = sweep_pieces(b0, b1, hw, hh)
-            segments.append(tuple(pieces))
-            if len(pieces) == 1:
-                a, b, v, _ = pieces[0]
-                notches.append((a, b, v, m.id))
-            else:
-                sloped.append(from_pieces(lo, hi, ymax, pieces, m.id))
-        if len(boxes) == 1:  # a "path" of one point: standing there
-            a, b, v = notch(boxes[0], hw, hh)
-            notches.append((a, b, v, m.id))
-            segments.append(((a, b, v, v),))
-        parts.append((m.id, tuple(segments)))
-    contour = flat_envelope(lo, hi, ymax, notches)
+        key = (m.id, ob.placement)
+        got = memo.get(key) if memo is not None else None
+        if got is None:
+            got = _contribution(frame, workspace, m, ob.placement, hw, hh, ymax)
+            if memo is not None:
+                memo[key] = got
+        notches.extend(got[0])
+        sloped.extend(got[1])
+        parts.append(got[2])
+    contour = flat_envelope(0.0, frame.width, ymax, notches)
     if sloped:
         contour = merge(contour, envelope(sloped))
     return View(workspace, module, frame, hw, hh, xmin, xmax, ymin, ymax, contour, tuple(parts))
+
+
+def _contribution(frame: Frame, workspace: Workspace, m: Module, pl: Placement, hw: float, hh: float,
+                  ymax: float) -> tuple[tuple, tuple, tuple]:
+    """One obstacle's part of a view: its flat notches, its sloped contours,
+    and its pieces per segment (for hits)."""
+    lo, hi = 0.0, frame.width
+    if type(pl) is Stand:
+        left, right, val = notch(virtual_box(frame, workspace, m, pl.at), hw, hh)
+        return ((left, right, val, m.id),), (), (m.id, (((left, right, val, val),),))
+    notches, sloped, segments = [], [], []
+    boxes = [virtual_box(frame, workspace, m, p) for p in pl.path]
+    for b0, b1 in zip(boxes, boxes[1:]):
+        pieces = sweep_pieces(b0, b1, hw, hh)
+        segments.append(tuple(pieces))
+        if len(pieces) == 1:
+            a, b, v, _ = pieces[0]
+            notches.append((a, b, v, m.id))
+        else:
+            sloped.append(from_pieces(lo, hi, ymax, pieces, m.id))
+    if len(boxes) == 1:  # a "path" of one point: standing there
+        a, b, v = notch(boxes[0], hw, hh)
+        notches.append((a, b, v, m.id))
+        segments.append(((a, b, v, v),))
+    return tuple(notches), tuple(sloped), (m.id, tuple(segments))

@@ -66,6 +66,7 @@ class ContourGeometry:
     modules: Mapping[str, Module]
     profile: Profile
     _memo: dict = field(default_factory=dict, repr=False, compare=False)
+    _parts: dict = field(default_factory=dict, repr=False, compare=False)   # per module: view()'s memo
 
     def _view(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> View:
         key = (module, frozenset(placements.items()), tuple(extra))
@@ -80,7 +81,10 @@ class ContourGeometry:
         mods = self.modules
         obstacles = [Obstacle(mods[mid], pl) for mid, pl in placements.items() if mid != module]
         obstacles.extend(Obstacle(mods[mid], sw) for mid, sw in extra if mid != module)
-        return view(self.workspace, mods[module], obstacles)
+        parts = self._parts.setdefault(module, {})
+        if len(parts) >= 16 * _MEMO_SIZE:
+            parts.clear()
+        return view(self.workspace, mods[module], obstacles, parts)
 
     def inside(self, module: str, at: Point) -> bool:
         return self.modules[module].fits(self.workspace, at)
@@ -97,9 +101,20 @@ class ContourGeometry:
 
     def displacement(self, module: str, at: Point, placements: Placements,
                      clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:
+        # Reachable around the fixed modules: exactly when plan() would find a
+        # path there (§5: the place is free, and the contour does not drop
+        # below the lowest centre between here and there), asked of one
+        # running minimum instead of one plan per candidate place.
+        v = self._view(module, fixed)
+        s = v.centre(at)
+        if not v.reachable(s) or s[1] > v.contour.value_at(s[0]) + EPS:
+            return None
+        low = v.contour.minimum_from(s[0])
+        floor = v.ymin - EPS
         for world in (placements, fixed):
             for place in self._places(module, at, world, clear):
-                if self.plan(module, at, place, fixed).found:
+                m = low(v.centre(place)[0])
+                if m >= floor or (m >= floor - 2 * EPS and self.plan(module, at, place, fixed).found):
                     return place
         return None
 

@@ -197,3 +197,38 @@ def test_hits_at_the_joint_of_a_moving_obstacle():
     assert joint in v.contour.xs
     assert "o" in v.hits([(joint, 100), (joint, 480)])
     assert v.hits([(joint, 100), (joint, 350)]) == ()
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(contours(), min_size=1, max_size=4), st.data())
+def test_running_minimum_from_a_point_equals_minimum(cs, data):
+    f = envelope(cs)
+    xs = sample_xs(f)
+    x0 = data.draw(st.sampled_from(xs))
+    low = f.minimum_from(x0)
+    for x1 in xs:
+        assert close(low(x1), f.minimum(x0, x1)), (x0, x1)
+
+
+@settings(max_examples=200, deadline=None)
+@given(scene(max_obstacles=6), st.data())
+def test_displacement_is_the_nearest_reachable_place(sc, data):
+    """ContourGeometry.displacement against its definition: the first place
+    (nearest first, clear of everybody, then of the fixed modules only) to
+    which plan() finds a path around the fixed modules."""
+    from tether.model.kinematics import Profile
+    from tether.model.planning import ContourGeometry
+    ws, p, obstacles = sc
+    mods = {p.id: p, **{ob.module.id: ob.module for ob in obstacles}}
+    placements = {ob.module.id: ob.placement for ob in obstacles if isinstance(ob.placement, Stand)}
+    fixed = {k: v for k, v in placements.items() if data.draw(st.booleans())}
+    clear = [(ob.module.id, ob.placement) for ob in obstacles if isinstance(ob.placement, Sweep)]
+    geo = ContourGeometry(ws, mods, Profile.from_pairs([[2000, 400], [1000, 800]]))
+    want = None
+    for world in (placements, fixed):
+        want = next((q for q in geo._places(p.id, p.at, world, clear) if geo.plan(p.id, p.at, q, fixed).found), None)
+        if want is not None:
+            break
+    if not geo.plan(p.id, p.at, p.at, fixed).found:
+        want = None   # the module itself stands in collision: nowhere to go
+    assert geo.displacement(p.id, p.at, placements, clear, fixed) == want

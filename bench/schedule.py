@@ -126,12 +126,52 @@ def pibt_peer(rows) -> list[str]:
     return out
 
 
+def throughput(scenario, choose=None) -> tuple[float, int]:
+    """makespan / lower bound, and how many requests never got served."""
+    run = simulate(scenario, choose=choose)
+    s = demo.summarise(scenario, run)
+    return s["makespan"] / s["lower_bound"], s["waiting"]
+
+
+def tie_breaks(tries: int = 15) -> list[str]:
+    """How much the policy's choice across modules can matter: per seed, the
+    best of `tries` runs that choose at random among the modules' choices
+    (a move that starts now still first), an oracle no online policy has."""
+    out = [f"  choice across modules, per seed: the policy's, and the best and median of {tries} random choices:"]
+    ours, best = [], []
+    for seed in range(1, 11):
+        scenario = demo.demo_scenario(240, seed, owning=False)
+        ours.append(throughput(scenario)[0])
+        rs = []
+        for k in range(tries):
+            rng = random.Random(k)
+            rs.append(throughput(scenario, lambda picks, rng=rng: rng.choice(
+                [i for i, p in enumerate(picks) if p[1].start_now] or range(len(picks))))[0])
+        rs.sort()
+        best.append(rs[0])
+        out.append(f"    seed {seed:>2}: policy x{ours[-1]:.2f}, random best x{rs[0]:.2f}, median x{rs[len(rs) // 2]:.2f}")
+    out.append(f"    mean: policy x{sum(ours) / len(ours):.2f}, best of {tries} random x{sum(best) / len(best):.2f}")
+    return out
+
+
+def contention() -> list[str]:
+    """Makespan / lower bound as the modules' working areas overlap more:
+    destinations reaching a fraction of the demo cell's depth."""
+    out = ["  overlap of the working areas (destination depth, as a share of the demo cell's), 10 seeds:"]
+    for depth in (0.6, 0.75, 0.85, 1.0):
+        rs = [throughput(demo.demo_scenario(240, seed, owning=False, depth=depth)) for seed in range(1, 11)]
+        out.append(f"    depth x{depth:.2f}: makespan / lower bound mean x{sum(r for r, _ in rs) / len(rs):.2f}, "
+                   f"worst x{max(r for r, _ in rs):.2f}; never served {sum(w for _, w in rs)} of {240 * len(rs)}")
+    return out
+
+
 def main() -> None:
     os.makedirs(RESULTS, exist_ok=True)
     lines = ["commit-decision latency (find_commitment, cascades included), random workloads:",
              f"{'n':>5} {'decisions':>9} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8} "
              f"{'fresh':>7} {'fresh p50':>9} {'fresh p99':>9} {'cascades':>8} {'done':>9}"]
     rows = []
+    timed_decisions(workload(8, 99))    # warm-up, untimed: the first run of a process is slower
     for n in (8, 16, 32, 64, 128):
         samples, fresh, runs_done, cascades, total = [], [], 0, 0, 0
         for seed in range(10 if n <= 16 else 3 if n <= 32 else 1):
@@ -173,6 +213,8 @@ def main() -> None:
             demo.gantt(scenario, run, os.path.join(RESULTS, "schedule-gantt.png"))
     lines.append(f"  makespan / lower bound: mean {sum(ratios) / len(ratios):.2f}, range {min(ratios):.2f}-{max(ratios):.2f}; "
                  f"speed-up over serial: mean {sum(speedups) / len(speedups):.2f}x, worst {min(speedups):.2f}x")
+    lines += tie_breaks()
+    lines += contention()
     scenario = demo.demo_scenario(300, 7, owning=True)
     run = simulate(scenario)
     s = demo.summarise(scenario, run)

@@ -14,7 +14,8 @@
    children go farthest displacement first: a module that must travel far
    (typically past a neighbour on its own cable edge, which it cannot pass)
    takes the nearer ones along as its own children, where the nearer one,
-   moved first, would have stood in its way. Ties go by module order.
+   moved first, would have stood in its way. Ties go by module order; a
+   child with no place at all fails the node at once.
    Modules of finished subtrees stand at their new places, ancestors where
    they are now. Post-order gives the moves. Only modules with no planned
    move, not owned by another process, may be displaced (§3.3.1).
@@ -139,11 +140,10 @@ class _Cascade:
         fixed = {k: v for k, v in world.items() if not self.displaceable(k)}
         return self.geo.displacement(o, self.state.units[o].at, world, self.reserved, fixed)
 
-    def child_key(self, o: str) -> tuple[float, int]:
+    def child_key(self, o: str, place: Point) -> tuple[float, int]:
         """Children's order: farthest displacement first, then module order (spec: ChildKey)."""
-        at, dest = self.state.units[o].at, self.destination(o)
-        far = 0.0 if dest is None else abs(dest[0] - at[0]) + abs(dest[1] - at[1])
-        return (-far, self.order[o])
+        at = self.state.units[o].at
+        return (-(abs(place[0] - at[0]) + abs(place[1] - at[1])), self.order[o])
 
     def visit(self, mid: str, goal: Point, straight: bool, direct=None) -> tuple[Point, ...] | Blocked:
         geo, at = self.geo, self.state.units[mid].at
@@ -159,14 +159,21 @@ class _Cascade:
             return Blocked(f"{direct.reason}; no displacement helps: {around.reason}",
                            around.blockers or direct.blockers)
         self.reserved.append((mid, Sweep(around.path)))
-        children = [o for o in geo.hits(mid, around.path, world) if self.displaceable(o)]
-        if len(children) > 1:
-            children.sort(key=self.child_key)
-        for o in children:
+        children = sorted((o for o in geo.hits(mid, around.path, world) if self.displaceable(o)),
+                          key=self.order.__getitem__)
+        places: dict[str, Point | None] = {}
+        if len(children) > 1:   # the order needs every child's place; one with none fails the node now
+            for o in children:
+                places[o] = self.destination(o)
+                if places[o] is None:
+                    return Blocked(f"{direct.reason}; no place to displace {o} to", (o,))
+            children.sort(key=lambda o: self.child_key(o, places[o]))
+        for k, o in enumerate(children):
             if not self.displaceable(o):   # joined the tree in an earlier child's subtree
                 continue
             self.tree.add(o)
-            dest = self.destination(o)
+            # The first child's world is the one its place was found in.
+            dest = places[o] if k == 0 and places else self.destination(o)
             if dest is None:
                 return Blocked(f"{direct.reason}; no place to displace {o} to", (o,))
             sub = self.visit(o, dest, False)

@@ -15,7 +15,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from tether.model.contour import EPS
+from tether.model.contour import EPS, merge
 from tether.model.geometry import Obstacle, Placement, Sweep, View, view
 from tether.model.kinematics import Profile
 from tether.model.planner import Plan, plan
@@ -121,8 +121,10 @@ class ContourGeometry:
     def _places(self, module: str, at: Point, placements: Placements,
                 clear: Sequence[tuple[str, Sweep]]) -> list[Point]:
         """Candidate resting places that clear ``placements`` and ``clear``, nearest first."""
-        v = self._view(module, placements, clear)
-        c = v.contour
+        # The world's view is the one the module's own plans use (memoised);
+        # the few swept paths to clear come in by one linear merge.
+        v = self._view(module, placements)
+        c = merge(v.contour, self._view(module, {}, clear).contour) if clear else v.contour
         x, y = v.centre(at)
         candidates: list[tuple[float, Point]] = []
         xs = sorted({min(max(b, v.xmin), v.xmax) for b in c.xs} | {min(max(x, v.xmin), v.xmax), v.xmin, v.xmax})

@@ -20,6 +20,7 @@ the conformance tests can compare the model's choices with the spec's.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 from tether.model.commitment import Blocked, find_commitment
@@ -82,11 +83,14 @@ def apply(state: State, action: Action, now: float) -> Step:
     raise ValueError(f"unknown action {action.name}")
 
 
-def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo: dict | None = None) -> Step:
+def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo: dict | None = None,
+            choose: Callable[[list[tuple[Entry, Commitment]]], int] | None = None) -> Step:
     """Take enabled actions by the policy until none is left (one control cycle).
 
     ``memo``: the caller's dict, kept across cycles, for find_commitment's
-    time-independent refusals."""
+    time-independent refusals. ``choose`` (for experiments): given each
+    module's choice, in the policy's order, the index of the one to commit;
+    by default the first that starts now, else the first."""
     events: list[Event] = []
     commands: list[Execute] = []
 
@@ -127,14 +131,16 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
                 now_ok[e.module] = (e, c)
         if not best:
             break
-        chosen = None
+        picks = []
         for mid, (e, c) in best.items():
-            pick = (e, c)
             if not c.start_now and mid in now_ok and e.passed < PATIENCE:
-                pick = now_ok[mid]     # a move that can run now, while the oldest must wait
-            if chosen is None or (pick[1].start_now and not chosen[1].start_now):
-                chosen = pick
-        e, c = chosen
+                picks.append(now_ok[mid])     # a move that can run now, while the oldest must wait
+            else:
+                picks.append((e, c))
+        if choose is None:
+            e, c = next((p for p in picks if p[1].start_now), picks[0])
+        else:
+            e, c = picks[choose(picks)]
         oldest = best[e.module][0]
         if oldest.id != e.id:
             state = passed_over(state, oldest.id)

@@ -33,7 +33,11 @@ MODULES = [
 ]
 
 
-def demo_scenario(requests: int = 300, seed: int = 7, owning: bool = True) -> Scenario:
+def demo_scenario(requests: int = 300, seed: int = 7, owning: bool = True, depth: float = 1.0) -> Scenario:
+    """The demo cell's scenario. ``depth`` scales how far into the cell the
+    destinations reach (1: up to 380 mm from a south or north edge, 480 mm
+    from a west or east one), and so how much the modules' working areas
+    overlap."""
     rng = random.Random(seed)
     modules = [{"id": i, "size": list(s), "cable": c, "at": list(a)} for i, c, a, s in MODULES]
     reqs = []
@@ -44,20 +48,20 @@ def demo_scenario(requests: int = 300, seed: int = 7, owning: bool = True) -> Sc
             process = rng.choice(["p1", "p2", "p3"])
             mid = rng.choice([m[0] for m in MODULES])
             attrs = rng.choice([[], [], ["notify"], ["non_disturbing"], ["straight_line"], ["simple"]])
-            reqs.append(_req(process, mid, _near(rng, mid), attrs))
+            reqs.append(_req(process, mid, _near(rng, mid, depth), attrs))
             continue
         if k == 5:
-            reqs += [_req("p3", "m7", _near(rng, "m7"), ["acquire", "notify"]),
-                     _req("p3", "m8", _near(rng, "m8"), ["acquire", "notify"])]
+            reqs += [_req("p3", "m7", _near(rng, "m7", depth), ["acquire", "notify"]),
+                     _req("p3", "m8", _near(rng, "m8", depth), ["acquire", "notify"])]
             continue
         if k == requests - 20:
-            reqs += [_req("p3", "m7", _near(rng, "m7"), ["release"]),
-                     _req("p3", "m8", _near(rng, "m8"), ["release"])]
+            reqs += [_req("p3", "m7", _near(rng, "m7", depth), ["release"]),
+                     _req("p3", "m8", _near(rng, "m8", depth), ["release"])]
             continue
         process = rng.choice(["p1", "p2", "p3"] if 5 < k < requests - 20 else ["p1", "p2"])
         mid = rng.choice(sorted(owned)) if process == "p3" else rng.choice([m[0] for m in MODULES])
         attrs = rng.choice([[], [], ["notify"], ["non_disturbing"], ["straight_line"], ["immediate"], ["simple"]])
-        reqs.append(_req(process, mid, _near(rng, mid), attrs))
+        reqs.append(_req(process, mid, _near(rng, mid, depth), attrs))
     doc = {"workspace": {"width": WIDTH, "height": HEIGHT, "clearance": 2},
            "modules": modules, "profile": PROFILE, "requests": reqs}
     return load_scenario(doc)
@@ -67,17 +71,17 @@ def _req(process, module, to, attrs):
     return {"process": process, "module": module, "to": to, "attributes": attrs}
 
 
-def _near(rng: random.Random, mid: str) -> list[float]:
+def _near(rng: random.Random, mid: str, depth: float = 1.0) -> list[float]:
     """A destination in the module's working area: its home region, stretched."""
     _, cable, (hx, hy), (w, h) = next(m for m in MODULES if m[0] == mid)
     if cable in ("south", "north"):
         x = min(WIDTH - w / 2, max(w / 2, hx + rng.uniform(-260, 260)))
-        depth = rng.uniform(h / 2 + 10, 380)
-        y = depth if cable == "south" else HEIGHT - depth
+        d = rng.uniform(h / 2 + 10, max(h / 2 + 10, 380 * depth))
+        y = d if cable == "south" else HEIGHT - d
     else:
         y = min(HEIGHT - h / 2, max(h / 2, hy + rng.uniform(-200, 200)))
-        depth = rng.uniform(w / 2 + 10, 480)
-        x = depth if cable == "west" else WIDTH - depth
+        d = rng.uniform(w / 2 + 10, max(w / 2 + 10, 480 * depth))
+        x = d if cable == "west" else WIDTH - d
     return [round(x), round(y)]
 
 

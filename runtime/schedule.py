@@ -33,7 +33,9 @@ class Run:
     makespan: float
 
 
-def simulate(scenario: Scenario, tick: float = TICK) -> Run:
+def simulate(scenario: Scenario, tick: float = TICK, choose=None) -> Run:
+    """Run the scenario to quiescence. ``choose``: the policy's choice across
+    modules, for experiments (see :func:`tether.model.policy.advance`)."""
     geo = ContourGeometry(scenario.workspace, {m.id: m for m in scenario.modules}, scenario.profile)
     clock = ManualClock()
     sim = SimulatedController({m.id: m.at for m in scenario.modules}, clock)
@@ -57,7 +59,7 @@ def simulate(scenario: Scenario, tick: float = TICK) -> Run:
             state = step.state
             events.extend(step.events)
             makespan = max(makespan, done.t)
-        step = advance(state, geo, now, memo=memo)
+        step = advance(state, geo, now, memo=memo, choose=choose)
         state = step.state
         events.extend(step.events)
         for cmd in step.commands:

@@ -234,7 +234,8 @@ InProgressBlocked(m, prec) == UNION {InProgressArea(n, prec) : n \in Module \ {m
 (* that path then hits are its children, displaced to destinations       *)
 (* chosen by DisplacementDestination, farthest displacement first (ties:    *)
 (* module order), so that a module that must travel past a neighbour takes *)
-(* the neighbour along as its own child.                                   *)
+(* the neighbour along as its own child; with several children, one with  *)
+(* no place fails the node at once.                                        *)
 (***************************************************************************)
 Displaceable(n, p) == ~Planned(n) /\ moduleOwner[n] \in {NoProcess, p}
 
@@ -253,8 +254,7 @@ Destination(o, p, s) == DisplacementDestination(o, modulePos[o], s.at, Fixed(p, 
 \* order.  model: commitment._Cascade.child_key
 ChildKey(o, p, s) ==
     LET dd == Destination(o, p, s)
-        far == IF dd = NoCell THEN 0 ELSE Abs(dd[1] - modulePos[o][1]) + Abs(dd[2] - modulePos[o][2])
-    IN -far * 1000 + o
+    IN -(Abs(dd[1] - modulePos[o][1]) + Abs(dd[2] - modulePos[o][2])) * 1000 + o
 
 \* Node: module k must reach d for process p.  model: commitment._Cascade.visit
 Visit(k, d, p, straight, s) ==
@@ -269,9 +269,13 @@ Visit(k, d, p, straight, s) ==
         sw == Swept(k, path)
         obstructing == {n \in Module \ {k} : Free(n) /\ Shadow(n, s1.at[n]) \cap sw # {}}
         s1r == [s1 EXCEPT !.reserved = @ \cup sw]
-        order == IF Cardinality(obstructing) <= 1 THEN SortedBy(obstructing, [n \in obstructing |-> n])
+        \* With several children, each needs a place to be ordered; one with
+        \* none fails the node at once.
+        several == Cardinality(obstructing) > 1
+        placeless == several /\ \E n \in obstructing : Destination(n, p, s1r) = NoCell
+        order == IF ~several THEN SortedBy(obstructing, [n \in obstructing |-> n])
                  ELSE SortedBy(obstructing, [n \in obstructing |-> ChildKey(n, p, s1r)])
-        s2 == VisitAll(order, p, s1r)
+        s2 == IF placeless THEN [s1r EXCEPT !.ok = FALSE] ELSE VisitAll(order, p, s1r)
     IN IF path = << >> THEN [s1 EXCEPT !.ok = FALSE]
        ELSE IF ~s2.ok THEN s2
        ELSE [s2 EXCEPT !.moves = Append(@, <<k, path>>), !.at[k] = d]

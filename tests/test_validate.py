@@ -86,6 +86,21 @@ def test_every_schedule_trace_validates():
     assert all(n >= 5 for n in seen.values()), seen     # the loop exercises what it claims to
 
 
+def test_any_choice_across_modules_gives_a_valid_trace():
+    # The policy's choice across modules is free (the spec leaves it open):
+    # random choices still give traces the model's rules accept.
+    differ = 0
+    for seed in range(60):
+        doc = random_cell(random.Random(seed))
+        rng = random.Random(seed)
+        run = simulate(load_scenario(doc), choose=lambda picks: rng.randrange(len(picks)))
+        ev = [e.to_json() for e in run.events]
+        verdict = check(doc, ev)
+        assert verdict.valid, f"seed {seed}: {verdict}"
+        differ += ev != trace(doc)
+    assert differ >= 5      # the choice was really exercised
+
+
 @pytest.mark.parametrize("doc", [
     FIGURE1,
     cell([mod("m1", "south", (100, 150))], [

@@ -133,6 +133,26 @@ def throughput(scenario, choose=None) -> tuple[float, int]:
     return s["makespan"] / s["lower_bound"], s["waiting"]
 
 
+def in_order() -> list[str]:
+    """The policy against the same policy serving each module's requests in
+    order (window 1: the oldest that can start now): makespans, and ratios
+    to each run's own lower bound (which, taken in the order the moves ran,
+    is larger the more a module travels)."""
+    out = ["  each module's shortest move first, against its oldest first (the same policy, window 1):"]
+    rows = []
+    for seed in range(1, 11):
+        scenario = demo.demo_scenario(240, seed, owning=False)
+        a = demo.summarise(scenario, simulate(scenario))
+        b = demo.summarise(scenario, simulate(scenario, window=1))
+        rows.append((a["makespan"], b["makespan"], a["makespan"] / a["lower_bound"], b["makespan"] / b["lower_bound"]))
+        out.append(f"    seed {seed:>2}: makespan {a['makespan']:6.2f} s against {b['makespan']:6.2f} s "
+                   f"(x{a['makespan'] / b['makespan']:.2f}); lower bounds {a['lower_bound']:.2f} s and {b['lower_bound']:.2f} s")
+    mean = [sum(r[k] for r in rows) / len(rows) for k in range(4)]
+    out.append(f"    mean makespan {mean[0]:.2f} s against {mean[1]:.2f} s (x{mean[0] / mean[1]:.2f}); "
+               f"makespan / own lower bound x{mean[2]:.2f} against x{mean[3]:.2f}")
+    return out
+
+
 def tie_breaks(tries: int = 15) -> list[str]:
     """How much the policy's choice across modules can matter: per seed, the
     best of `tries` runs that choose at random among the modules' choices
@@ -213,6 +233,7 @@ def main() -> None:
             demo.gantt(scenario, run, os.path.join(RESULTS, "schedule-gantt.png"))
     lines.append(f"  makespan / lower bound: mean {sum(ratios) / len(ratios):.2f}, range {min(ratios):.2f}-{max(ratios):.2f}; "
                  f"speed-up over serial: mean {sum(speedups) / len(speedups):.2f}x, worst {min(speedups):.2f}x")
+    lines += in_order()
     lines += tie_breaks()
     lines += contention()
     scenario = demo.demo_scenario(300, 7, owning=True)

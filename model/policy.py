@@ -5,14 +5,17 @@ module decides what *does*, as the daemon's control cycle: judge the
 requests that await a verdict (reject the illegal, start immediate ones or
 reject them when they cannot start now), start every committed move that is free in its
 IN_PROGRESS perspective (highest precedence first), then commit one
-serviceable queued request. Requests are served on availability (§3.2):
-for each module, its oldest request that can be committed now, unless that
-one would have to wait and a younger one could start at once, in which
-case the younger goes first, at most PATIENCE times (ageing: a request
-passed over that often is served next, so every satisfiable request gets
-its turn); across modules, a move that can start at once goes before one
-that must wait, since committing a waiting move first would put its path
-in the way of moves that could run now. Repeat until nothing is enabled.
+serviceable queued request. Requests are served on availability (§3.2),
+for throughput: for each module, of its first WINDOW requests that can
+start at once, the one with the shortest move (the module works through
+what is near before travelling far; served in order, the demo cell's
+makespan is a third longer); with none, its oldest request that can be
+committed. The oldest may be passed over so at most PATIENCE times
+(ageing: a request passed over that often is served next, so every
+satisfiable request gets its turn). Across modules, a move that can start
+at once goes before one that must wait, since committing a waiting move
+first would put its path in the way of moves that could run now. Repeat
+until nothing is enabled.
 
 :func:`enabled_actions` lists every enabled action with its parameters, so
 the conformance tests can compare the model's choices with the spec's.
@@ -25,11 +28,13 @@ from dataclasses import dataclass
 
 from tether.model.commitment import Blocked, find_commitment
 from tether.model.events import Event
+from tether.model.kinematics import path_time
 from tether.model.planning import Geometry
 from tether.model.scheduler import (Commitment, Entry, Execute, Perspective, State, Step, commit_move,
                                     note_waiting, passed_over, placements, reject_request, start_move)
 
-PATIENCE = 3   # how often a request that must wait may be passed over by one that can run now
+PATIENCE = 3   # how often the oldest request may be passed over by a younger one that can run now
+WINDOW = 16     # per module and cycle, how many requests that can start now are compared
 
 
 @dataclass(frozen=True, slots=True)
@@ -84,13 +89,15 @@ def apply(state: State, action: Action, now: float) -> Step:
 
 
 def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo: dict | None = None,
-            choose: Callable[[list[tuple[Entry, Commitment]]], int] | None = None) -> Step:
+            choose: Callable[[list[tuple[Entry, Commitment]]], int] | None = None, window: int = WINDOW) -> Step:
     """Take enabled actions by the policy until none is left (one control cycle).
 
     ``memo``: the caller's dict, kept across cycles, for find_commitment's
     time-independent refusals. ``choose`` (for experiments): given each
     module's choice, in the policy's order, the index of the one to commit;
-    by default the first that starts now, else the first."""
+    by default the first that starts now, else the first. ``window``: how
+    many requests that can start now are compared per module (1: the oldest
+    of them, service in order)."""
     events: list[Event] = []
     commands: list[Execute] = []
 
@@ -110,8 +117,8 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         if first is not None:
             state = take(start_move(state, first, True, now))
             continue
-        best: dict[str, tuple[Entry, Commitment]] = {}      # per module: oldest committable
-        now_ok: dict[str, tuple[Entry, Commitment]] = {}    # per module: oldest that starts now
+        best: dict[str, tuple[Entry, Commitment]] = {}          # per module: oldest committable
+        now_ok: dict[str, list[tuple[Entry, Commitment]]] = {}  # per module: the first that start now
         for e in state.queued():
             if state.units[e.module].move is not None:
                 state = note_waiting(state, e.id, f"module {e.module} is busy", (e.module,))
@@ -120,7 +127,7 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
                 owner = state.units[e.module].owner
                 state = note_waiting(state, e.id, f"module {e.module} is owned by {owner}", (f"owner {owner}",))
                 continue
-            if e.module in now_ok:   # this module's choice is made
+            if len(now_ok.get(e.module, ())) >= window:   # this module's choice is made
                 continue
             c = find_commitment(state, geo, e.id, now, memo)
             if isinstance(c, Blocked):
@@ -128,13 +135,14 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
                 continue
             best.setdefault(e.module, (e, c))
             if c.start_now:
-                now_ok[e.module] = (e, c)
+                now_ok.setdefault(e.module, []).append((e, c))
         if not best:
             break
         picks = []
         for mid, (e, c) in best.items():
-            if not c.start_now and mid in now_ok and e.passed < PATIENCE:
-                picks.append(now_ok[mid])     # a move that can run now, while the oldest must wait
+            if mid in now_ok and e.passed < PATIENCE:
+                # the shortest move that can run now (the oldest, if it is one, on ties)
+                picks.append(min(now_ok[mid], key=lambda p: path_time(state.profile, p[1].chain[-1][1])))
             else:
                 picks.append((e, c))
         if choose is None:

@@ -218,3 +218,16 @@ def test_a_request_that_must_wait_is_passed_over_only_a_few_times():
     ev = trace(doc)
     order = [c["request"] for c in actions(ev, "Commit") if c["module"] == "m1"]
     assert "r1" in order and order.index("r1") <= PATIENCE
+
+
+def test_a_module_works_through_near_moves_first_but_the_oldest_waits_only_a_few_times():
+    from tether.model.policy import PATIENCE
+    # Every move can start at once; r1 is the far one. Shortest move first
+    # (r2, r3, ... in turn), until r1 has been passed over PATIENCE times.
+    far = [{"process": "p1", "module": "m1", "to": [600, 150]}]
+    near = [{"process": "p1", "module": "m1", "to": [100 + 20 * k, 150]} for k in range(1, 6)]
+    ev = trace(cell([mod("m1", "south", (100, 150))], far + near))
+    order = [c["request"] for c in actions(ev, "Commit")]
+    assert order[:PATIENCE] == [f"r{k}" for k in range(2, 2 + PATIENCE)]
+    assert order[PATIENCE] == "r1"
+    assert sorted(order) == sorted(f"r{k}" for k in range(1, 7))

@@ -144,12 +144,15 @@ def in_order() -> list[str]:
         scenario = demo.demo_scenario(240, seed, owning=False)
         a = demo.summarise(scenario, simulate(scenario))
         b = demo.summarise(scenario, simulate(scenario, window=1))
-        rows.append((a["makespan"], b["makespan"], a["makespan"] / a["lower_bound"], b["makespan"] / b["lower_bound"]))
+        rows.append((a["makespan"], b["makespan"], a["makespan"] / a["lower_bound"], b["makespan"] / b["lower_bound"],
+                     a["makespan"] / a["any_order_bound"], b["makespan"] / b["any_order_bound"]))
         out.append(f"    seed {seed:>2}: makespan {a['makespan']:6.2f} s against {b['makespan']:6.2f} s "
-                   f"(x{a['makespan'] / b['makespan']:.2f}); lower bounds {a['lower_bound']:.2f} s and {b['lower_bound']:.2f} s")
-    mean = [sum(r[k] for r in rows) / len(rows) for k in range(4)]
+                   f"(x{a['makespan'] / b['makespan']:.2f}); lower bounds in the order run {a['lower_bound']:.2f} s and "
+                   f"{b['lower_bound']:.2f} s, in any order {a['any_order_bound']:.2f} s and {b['any_order_bound']:.2f} s")
+    mean = [sum(r[k] for r in rows) / len(rows) for k in range(6)]
     out.append(f"    mean makespan {mean[0]:.2f} s against {mean[1]:.2f} s (x{mean[0] / mean[1]:.2f}); "
-               f"makespan / own lower bound x{mean[2]:.2f} against x{mean[3]:.2f}")
+               f"makespan / lower bound in the order run x{mean[2]:.2f} against x{mean[3]:.2f}, "
+               f"in any order x{mean[4]:.2f} against x{mean[5]:.2f}")
     return out
 
 

@@ -20,6 +20,7 @@ from tether.model.kinematics import Profile, path_time
 from tether.model.scenario import load_scenario
 from tether.model.scheduler import Status
 from tether.model.world import Scenario
+from tether.runtime.bounds import travel_bound
 from tether.runtime.schedule import Run, simulate
 
 WIDTH, HEIGHT = 1200.0, 900.0
@@ -100,20 +101,27 @@ def summarise(scenario: Scenario, run: Run) -> dict:
     # at minimum (straight-line) time, with nothing else in the way.
     last = {m.id: m.at for m in scenario.modules}
     own = defaultdict(float)
+    visited: dict[str, list] = defaultdict(list)
     for e in run.events:
         if isinstance(e, Complete):
             c = next(c for c in commits if c.move == e.move)
             if st.requests[c.request].module == e.module:
                 a = last[e.module]
                 own[e.module] += profile.segment_time(((a[0] - e.at[0]) ** 2 + (a[1] - e.at[1]) ** 2) ** 0.5)
+                visited[e.module].append(e.at)
             last[e.module] = e.at
     serial = sum(path_time(profile, c.path) for c in commits)
     bound = max(own.values(), default=0.0)
+    # The same moves in whatever order is best (Held-Karp bound): what the
+    # order of service can gain, which the in-order bound does not credit.
+    start = {m.id: m.at for m in scenario.modules}
+    any_order = max((travel_bound(profile.segment_time, start[mid], pts) for mid, pts in visited.items()),
+                    default=0.0)
     return {"requests": len(st.requests), "done": by_status["done"], "rejected": by_status["rejected"],
             "waiting": by_status["queued"] + by_status["committed"] + by_status["moving"],
             "moves": len(commits), "displacements": sum(len(cs) - 1 for cs in cascades),
             "cascades": len(cascades), "deepest": max((len(cs) for cs in cascades), default=1),
-            "makespan": run.makespan, "lower_bound": bound, "serial": serial,
+            "makespan": run.makespan, "lower_bound": bound, "any_order_bound": any_order, "serial": serial,
             "reject_reasons": _reasons(run)}
 
 
@@ -134,6 +142,8 @@ def report(s: dict) -> str:
         f"  makespan   {s['makespan']:>8.2f} s",
         f"  lower bound{s['lower_bound']:>8.2f} s   (busiest module's own moves back to back)"
         f"   ratio {s['makespan'] / s['lower_bound']:.2f}" if s["lower_bound"] else "",
+        f"             {s['any_order_bound']:>8.2f} s   (the same moves in the best order)"
+        f"   ratio {s['makespan'] / s['any_order_bound']:.2f}" if s["any_order_bound"] else "",
         f"  serial     {s['serial']:>8.2f} s   (one module at a time)   speed-up {s['serial'] / s['makespan']:.2f}x"
         if s["makespan"] else "",
     ]

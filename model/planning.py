@@ -22,7 +22,7 @@ from tether.model.planner import Plan, plan
 from tether.model.world import Module, Point, Workspace
 
 Placements = Mapping[str, Placement]
-_MEMO_SIZE = 256
+_MEMO_SIZE = 1024
 
 
 class Geometry(Protocol):
@@ -70,11 +70,13 @@ class ContourGeometry:
 
     def _view(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> View:
         key = (module, frozenset(placements.items()), tuple(extra))
-        found = self._memo.get(key)
+        memo = self._memo
+        found = memo.pop(key, None)
         if found is None:
-            if len(self._memo) >= _MEMO_SIZE:
-                self._memo.clear()
-            found = self._memo[key] = self._build(module, placements, extra)
+            if len(memo) >= _MEMO_SIZE:   # least recently used out (dicts keep insertion order)
+                del memo[next(iter(memo))]
+            found = self._build(module, placements, extra)
+        memo[key] = found
         return found
 
     def _build(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]]) -> View:
@@ -82,7 +84,7 @@ class ContourGeometry:
         obstacles = [Obstacle(mods[mid], pl) for mid, pl in placements.items() if mid != module]
         obstacles.extend(Obstacle(mods[mid], sw) for mid, sw in extra if mid != module)
         parts = self._parts.setdefault(module, {})
-        if len(parts) >= 16 * _MEMO_SIZE:
+        if len(parts) >= 4 * _MEMO_SIZE:
             parts.clear()
         return view(self.workspace, mods[module], obstacles, parts)
 

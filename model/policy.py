@@ -34,7 +34,7 @@ from tether.model.scheduler import (Commitment, Entry, Execute, Perspective, Sta
                                     note_waiting, passed_over, placements, reject_request, start_move)
 
 PATIENCE = 3   # how often the oldest request may be passed over by a younger one that can run now
-WINDOW = 16     # per module and cycle, how many requests that can start now are compared
+WINDOW = 32    # per module and cycle, how many requests that can start now are compared
 
 
 @dataclass(frozen=True, slots=True)

@@ -9,7 +9,7 @@ serviceable queued request. Requests are served on availability (§3.2),
 for throughput: for each module, of its first WINDOW requests that can
 start at once, the one with the shortest move (the module works through
 what is near before travelling far; served in order, the demo cell's
-makespan is a third longer); with none, its oldest request that can be
+makespan is a quarter longer); with none, its oldest request that can be
 committed. The oldest may be passed over so at most PATIENCE times
 (ageing: a request passed over that often is served next, so every
 satisfiable request gets its turn). Across modules, a move that can start

@@ -128,22 +128,20 @@ def pibt_peer(rows) -> list[str]:
 
 def throughput(scenario, choose=None) -> tuple[float, int]:
     """makespan / lower bound, and how many requests never got served."""
-    run = simulate(scenario, choose=choose)
-    s = demo.summarise(scenario, run)
+    s = demo.summarise(scenario, simulate(scenario, choose=choose))
     return s["makespan"] / s["lower_bound"], s["waiting"]
 
 
-def in_order() -> list[str]:
+def in_order(policy: dict) -> list[str]:
     """The policy against the same policy serving each module's requests in
     order (window 1: the oldest that can start now): makespans, and ratios
     to each run's own lower bound (which, taken in the order the moves ran,
-    is larger the more a module travels)."""
+    is larger the more a module travels). ``policy``: seed -> (scenario,
+    the policy's summary)."""
     out = ["  each module's shortest move first, against its oldest first (the same policy, window 1):"]
     rows = []
-    for seed in range(1, 11):
-        scenario = demo.demo_scenario(240, seed, owning=False)
-        a = demo.summarise(scenario, simulate(scenario))
-        b = demo.summarise(scenario, simulate(scenario, window=1))
+    for seed, (scenario, a) in policy.items():
+        b = demo.summarise(scenario, simulate(scenario, window=1), any_order=True)
         rows.append((a["makespan"], b["makespan"], a["makespan"] / a["lower_bound"], b["makespan"] / b["lower_bound"],
                      a["makespan"] / a["any_order_bound"], b["makespan"] / b["any_order_bound"]))
         out.append(f"    seed {seed:>2}: makespan {a['makespan']:6.2f} s against {b['makespan']:6.2f} s "
@@ -156,15 +154,14 @@ def in_order() -> list[str]:
     return out
 
 
-def tie_breaks(tries: int = 15) -> list[str]:
+def tie_breaks(policy: dict, tries: int = 15) -> list[str]:
     """How much the policy's choice across modules can matter: per seed, the
     best of `tries` runs that choose at random among the modules' choices
     (a move that starts now still first), an oracle no online policy has."""
     out = [f"  choice across modules, per seed: the policy's, and the best and median of {tries} random choices:"]
     ours, best = [], []
-    for seed in range(1, 11):
-        scenario = demo.demo_scenario(240, seed, owning=False)
-        ours.append(throughput(scenario)[0])
+    for seed, (scenario, s) in policy.items():
+        ours.append(s["makespan"] / s["lower_bound"])
         rs = []
         for k in range(tries):
             rng = random.Random(k)
@@ -177,12 +174,16 @@ def tie_breaks(tries: int = 15) -> list[str]:
     return out
 
 
-def contention() -> list[str]:
+def contention(policy: dict) -> list[str]:
     """Makespan / lower bound as the modules' working areas overlap more:
-    destinations reaching a fraction of the demo cell's depth."""
+    destinations reaching a fraction of the demo cell's depth (the full
+    depth is the demo cell itself: the policy's runs)."""
     out = ["  overlap of the working areas (destination depth, as a share of the demo cell's), 10 seeds:"]
     for depth in (0.6, 0.75, 0.85, 1.0):
-        rs = [throughput(demo.demo_scenario(240, seed, owning=False, depth=depth)) for seed in range(1, 11)]
+        if depth == 1.0:
+            rs = [(s["makespan"] / s["lower_bound"], s["waiting"]) for _, s in policy.values()]
+        else:
+            rs = [throughput(demo.demo_scenario(240, seed, owning=False, depth=depth)) for seed in policy]
         out.append(f"    depth x{depth:.2f}: makespan / lower bound mean x{sum(r for r, _ in rs) / len(rs):.2f}, "
                    f"worst x{max(r for r, _ in rs):.2f}; never served {sum(w for _, w in rs)} of {240 * len(rs)}")
     return out
@@ -223,10 +224,12 @@ def main() -> None:
     lines.append("")
     lines.append("throughput, 8-module demo cell (cables on all four edges), 240 requests from 3 processes, 10 seeds:")
     ratios, speedups = [], []
+    policy = {}          # seed -> (scenario, summary): the policy's runs, shared by the comparisons below
     for seed in range(1, 11):
         scenario = demo.demo_scenario(240, seed, owning=False)
         run = simulate(scenario)
-        s = demo.summarise(scenario, run)
+        s = demo.summarise(scenario, run, any_order=True)
+        policy[seed] = (scenario, s)
         ratios.append(s["makespan"] / s["lower_bound"])
         speedups.append(s["serial"] / s["makespan"])
         lines.append(f"  seed {seed:>2}: done {s['done']}/{s['requests']}, makespan {s['makespan']:6.2f} s, "
@@ -236,9 +239,9 @@ def main() -> None:
             demo.gantt(scenario, run, os.path.join(RESULTS, "schedule-gantt.png"))
     lines.append(f"  makespan / lower bound: mean {sum(ratios) / len(ratios):.2f}, range {min(ratios):.2f}-{max(ratios):.2f}; "
                  f"speed-up over serial: mean {sum(speedups) / len(speedups):.2f}x, worst {min(speedups):.2f}x")
-    lines += in_order()
-    lines += tie_breaks()
-    lines += contention()
+    lines += in_order(policy)
+    lines += tie_breaks(policy)
+    lines += contention(policy)
     scenario = demo.demo_scenario(300, 7, owning=True)
     run = simulate(scenario)
     s = demo.summarise(scenario, run)

@@ -134,11 +134,14 @@ class _Cascade:
         return (mid not in self.tree and u.move is None
                 and (u.owner is None or u.owner == self.entry.process))
 
+    def fixed(self, world: dict[str, Placement]) -> dict[str, Placement]:
+        """The part of a world that may not be displaced (spec: Fixed)."""
+        return {k: v for k, v in world.items() if not self.displaceable(k)}
+
     def destination(self, o: str) -> Point | None:
         """Where to displace o now (spec: DisplacementDestination)."""
         world = self.world(o)
-        fixed = {k: v for k, v in world.items() if not self.displaceable(k)}
-        return self.geo.displacement(o, self.state.units[o].at, world, self.reserved, fixed)
+        return self.geo.displacement(o, self.state.units[o].at, world, self.reserved, self.fixed(world))
 
     def child_key(self, o: str, place: Point) -> tuple[float, int]:
         """Children's order: farthest displacement first, then module order (spec: ChildKey)."""
@@ -153,8 +156,7 @@ class _Cascade:
         if direct.found:
             self.reserved.append((mid, Sweep(direct.path)))
             return direct.path
-        relaxed = {k: v for k, v in world.items() if not self.displaceable(k)}
-        around = geo.plan(mid, at, goal, relaxed, straight)
+        around = geo.plan(mid, at, goal, self.fixed(world), straight)
         if not around.found:
             return Blocked(f"{direct.reason}; no displacement helps: {around.reason}",
                            around.blockers or direct.blockers)

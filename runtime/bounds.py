@@ -59,7 +59,7 @@ def travel_bound(leg_time: Callable[[float], float], start: Point, destinations:
 
 def _one_tree(c: np.ndarray, z: int) -> tuple[float, np.ndarray]:
     """Minimum spanning tree of the nodes but z (Prim), plus z's two cheapest edges."""
-    m = z                                     # the tree's nodes are 0..z-1
+    m = z                                     # the tree's nodes are 0..z-1 (z: the closing node)
     degree = np.zeros(z + 1)
     in_tree = np.zeros(m, dtype=bool)
     in_tree[0] = True

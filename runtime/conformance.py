@@ -18,6 +18,7 @@ tests that drive the model through random runs.
 
 from __future__ import annotations
 
+import random
 import re
 import shutil
 import sys
@@ -447,7 +448,6 @@ class Walker:
 
 def random_runs(graph: Graph, runs: int = 200, depth: int = 40, seed: int = 0) -> Walker:
     """Part (2) without shrinking: seeded random runs of the model; returns the walker (coverage)."""
-    import random
     rng = random.Random(seed)
     w = Walker(graph)
     for _ in range(runs):

@@ -86,42 +86,45 @@ def _near(rng: random.Random, mid: str, depth: float = 1.0) -> list[float]:
     return [round(x), round(y)]
 
 
-def summarise(scenario: Scenario, run: Run) -> dict:
+def summarise(scenario: Scenario, run: Run, any_order: bool = False) -> dict:
+    """What a run did, with its baselines. ``any_order``: also the lower
+    bound for the same moves in the best order (a Held-Karp bound per
+    module, about 30 ms each; None unless asked)."""
     profile: Profile = scenario.profile
     st = run.state
     by_status = defaultdict(int)
     for e in st.requests.values():
         by_status[e.status.value] += 1
-    commits = [e for e in run.events if isinstance(e, Commit)]
+    commits = {e.move: e for e in run.events if isinstance(e, Commit)}
     per_request = defaultdict(list)
-    for c in commits:
+    for c in commits.values():
         per_request[c.request].append(c)
     cascades = [cs for cs in per_request.values() if len(cs) > 1]
     # Lower bound: each module's own requested moves, done one after another
     # at minimum (straight-line) time, with nothing else in the way.
-    last = {m.id: m.at for m in scenario.modules}
+    start = {m.id: m.at for m in scenario.modules}
+    last = dict(start)
     own = defaultdict(float)
     visited: dict[str, list] = defaultdict(list)
     for e in run.events:
         if isinstance(e, Complete):
-            c = next(c for c in commits if c.move == e.move)
-            if st.requests[c.request].module == e.module:
-                a = last[e.module]
-                own[e.module] += profile.segment_time(((a[0] - e.at[0]) ** 2 + (a[1] - e.at[1]) ** 2) ** 0.5)
+            if st.requests[commits[e.move].request].module == e.module:
+                own[e.module] += path_time(profile, (last[e.module], e.at))
                 visited[e.module].append(e.at)
             last[e.module] = e.at
-    serial = sum(path_time(profile, c.path) for c in commits)
+    serial = sum(path_time(profile, c.path) for c in commits.values())
     bound = max(own.values(), default=0.0)
-    # The same moves in whatever order is best (Held-Karp bound): what the
-    # order of service can gain, which the in-order bound does not credit.
-    start = {m.id: m.at for m in scenario.modules}
-    any_order = max((travel_bound(profile.segment_time, start[mid], pts) for mid, pts in visited.items()),
-                    default=0.0)
+    # The same moves in whatever order is best: what the order of service
+    # can gain, which the in-order bound does not credit.
+    best_order = None
+    if any_order:
+        best_order = max((travel_bound(profile.segment_time, start[mid], pts) for mid, pts in visited.items()),
+                         default=0.0)
     return {"requests": len(st.requests), "done": by_status["done"], "rejected": by_status["rejected"],
             "waiting": by_status["queued"] + by_status["committed"] + by_status["moving"],
             "moves": len(commits), "displacements": sum(len(cs) - 1 for cs in cascades),
             "cascades": len(cascades), "deepest": max((len(cs) for cs in cascades), default=1),
-            "makespan": run.makespan, "lower_bound": bound, "any_order_bound": any_order, "serial": serial,
+            "makespan": run.makespan, "lower_bound": bound, "any_order_bound": best_order, "serial": serial,
             "reject_reasons": _reasons(run)}
 
 
@@ -225,7 +228,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     scenario = demo_scenario(args.requests, args.seed)
     run = simulate(scenario)
-    print(report(summarise(scenario, run)))
+    print(report(summarise(scenario, run, any_order=True)))
     os.makedirs(args.out, exist_ok=True)
     g, p = os.path.join(args.out, "demo-gantt.png"), os.path.join(args.out, "demo-cell.png")
     gantt(scenario, run, g)

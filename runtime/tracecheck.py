@@ -20,7 +20,7 @@ from pathlib import Path
 
 from tether.model.errors import TetherError
 from tether.runtime import tlc
-from tether.runtime.conformance import SPEC, Setting, abstract, concretize, successors
+from tether.runtime.conformance import CONFIGURATIONS, SPEC, Setting, abstract, concretize, explore, successors
 
 VARS = ("modulePos", "moduleOwner", "movePath", "moveStarted", "movePrec", "moveRequest",
         "ownerQueue", "othersQueue", "requestState", "precIndex", "notified", "requestAge")
@@ -55,7 +55,6 @@ def state_text(canon: tuple) -> str:
 
 def initial_model_state(name: str):
     """The configuration's initial state, from a one-state TLC run (its constants and Init)."""
-    from tether.runtime.conformance import explore
     graph = explore(name, progress=None)
     setting = Setting.of(graph.constants)
     return graph, setting, concretize(graph.states[graph.initial[0]], setting)
@@ -115,7 +114,7 @@ def check_traces(name: str, traces: list[list[tuple]]) -> tlc.TLCResult:
 
 def main(argv: list[str] | None = None) -> int:
     args = list(argv or sys.argv[1:])
-    names = args or ["MC2", "MC3", "MCEdge", "MCOwn"]
+    names = args or list(CONFIGURATIONS)
     for name in names:
         _, setting, start = initial_model_state(name)
         traces = model_runs(setting, start, runs=100, depth=30, seed=1)

@@ -14,6 +14,7 @@ Ratios are against baselines from the same run, so they compare across machines.
 from __future__ import annotations
 
 import math
+import multiprocessing
 import os
 import random
 import sys
@@ -138,7 +139,7 @@ def in_order(policy: dict) -> list[str]:
     to each run's own lower bound (which, taken in the order the moves ran,
     is larger the more a module travels). ``policy``: seed -> (scenario,
     the policy's summary)."""
-    out = ["  each module's shortest move first, against its oldest first (the same policy, window 1):"]
+    out = ["  the policy against the same serving each module's requests in order (window 1):"]
     rows = []
     for seed, (scenario, a) in policy.items():
         b = demo.summarise(scenario, simulate(scenario, window=1), any_order=True)
@@ -186,6 +187,30 @@ def contention(policy: dict) -> list[str]:
             rs = [throughput(demo.demo_scenario(240, seed, owning=False, depth=depth)) for seed in policy]
         out.append(f"    depth x{depth:.2f}: makespan / lower bound mean x{sum(r for r, _ in rs) / len(rs):.2f}, "
                    f"worst x{max(r for r, _ in rs):.2f}; never served {sum(w for _, w in rs)} of {240 * len(rs)}")
+    return out
+
+
+def _ablated(job: tuple[int, dict]) -> tuple[float, float, int]:
+    seed, tuning = job
+    scenario = demo.demo_scenario(240, seed, owning=False)
+    s = demo.summarise(scenario, simulate(scenario, **tuning))
+    return s["makespan"], s["makespan"] / s["lower_bound"], s["waiting"]
+
+
+def ablation(seeds: int = 30) -> list[str]:
+    """The policy with its parts taken away one at a time, over more seeds
+    (two processes: run after the timed part)."""
+    variants = [("the policy", {}),
+                ("without the contention term", {"weight": 0.0}),
+                ("ageing after 3 passes", {"patience": 3}),
+                ("neither (the previous policy: shortest move first)", {"weight": 0.0, "patience": 3}),
+                ("in order (window 1)", {"window": 1})]
+    out = [f"  the policy's parts, {seeds} seeds:"]
+    with multiprocessing.Pool(2) as pool:
+        for name, tuning in variants:
+            rs = pool.map(_ablated, [(seed, tuning) for seed in range(1, seeds + 1)])
+            out.append(f"    {name:<52} makespan mean {sum(r[0] for r in rs) / seeds:6.2f} s, "
+                       f"/ lower bound x{sum(r[1] for r in rs) / seeds:.2f}, never served {sum(r[2] for r in rs)}")
     return out
 
 
@@ -242,6 +267,7 @@ def main() -> None:
     lines += in_order(policy)
     lines += tie_breaks(policy)
     lines += contention(policy)
+    lines += ablation()
     scenario = demo.demo_scenario(300, 7, owning=True)
     run = simulate(scenario)
     s = demo.summarise(scenario, run)

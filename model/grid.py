@@ -185,6 +185,9 @@ class GridGeometry:
         sw = self.grid.swept(module, [_cell(p) for p in path])
         return tuple(mid for mid, pl in placements.items() if mid != module and self._cells(mid, pl) & sw)
 
+    def clash(self, module: str, at, other: str, other_at) -> bool:
+        return bool(self.grid.shadow(module, _cell(at)) & self.grid.shadow(other, _cell(other_at)))
+
     def displacement(self, module: str, at, placements, clear: Sequence[tuple[str, Sweep]], fixed):
         reserved: set[Cell] = set()
         for mid, sw in clear:

@@ -19,7 +19,7 @@ from tether.model.contour import EPS, merge
 from tether.model.geometry import Obstacle, Placement, Sweep, View, view
 from tether.model.kinematics import Profile
 from tether.model.planner import Plan, plan
-from tether.model.world import Module, Point, Workspace
+from tether.model.world import Module, Point, Rect, Workspace
 
 Placements = Mapping[str, Placement]
 _MEMO_SIZE = 1024
@@ -40,6 +40,10 @@ class Geometry(Protocol):
 
     def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
         """The placed modules that the module moving along ``path`` would hit."""
+
+    def clash(self, module: str, at: Point, other: str, other_at: Point) -> bool:
+        """The two modules could not stand at these places at once (their
+        shadows overlap)."""
 
     def displacement(self, module: str, at: Point, placements: Placements,
                      clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:
@@ -67,6 +71,7 @@ class ContourGeometry:
     profile: Profile
     _memo: dict = field(default_factory=dict, repr=False, compare=False)
     _parts: dict = field(default_factory=dict, repr=False, compare=False)   # per module: view()'s memo
+    _shadows: dict = field(default_factory=dict, repr=False, compare=False)  # (module, place) -> shadow
 
     def _view(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> View:
         key = (module, frozenset(placements.items()), tuple(extra))
@@ -100,6 +105,18 @@ class ContourGeometry:
 
     def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
         return self._view(module, placements).hits(path)
+
+    def clash(self, module: str, at: Point, other: str, other_at: Point) -> bool:
+        return self._shadow(module, at).overlaps(self._shadow(other, other_at))
+
+    def _shadow(self, module: str, at: Point) -> Rect:
+        key = (module, at)
+        found = self._shadows.get(key)
+        if found is None:
+            if len(self._shadows) >= 16 * _MEMO_SIZE:
+                self._shadows.clear()
+            found = self._shadows[key] = self.modules[module].shadow(self.workspace, at)
+        return found
 
     def displacement(self, module: str, at: Point, placements: Placements,
                      clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:

@@ -3,19 +3,22 @@
 The actions in :mod:`tether.model.scheduler` say what *may* happen; this
 module decides what *does*, as the daemon's control cycle: judge the
 requests that await a verdict (reject the illegal, start immediate ones or
-reject them when they cannot start now), start every committed move that is free in its
-IN_PROGRESS perspective (highest precedence first), then commit one
-serviceable queued request. Requests are served on availability (§3.2),
-for throughput: for each module, of its first WINDOW requests that can
-start at once, the one with the shortest move (the module works through
-what is near before travelling far; served in order, the demo cell's
-makespan is a quarter longer); with none, its oldest request that can be
-committed. The oldest may be passed over so at most PATIENCE times
-(ageing: a request passed over that often is served next, so every
-satisfiable request gets its turn). Across modules, a move that can start
-at once goes before one that must wait, since committing a waiting move
-first would put its path in the way of moves that could run now. Repeat
-until nothing is enabled.
+reject them when they cannot start now), start every committed move that is
+free in its IN_PROGRESS perspective (highest precedence first), then commit
+one serviceable queued request. Requests are served on availability (§3.2),
+for throughput. For each module, of its first WINDOW requests that can start
+at once (or, when none can, of those that can be committed), the one with
+the least *cost* goes first: the time of its move, less CONTENTION_WEIGHT
+for every other module's queued request whose destination clashes with its
+own. A module so works through what is near before travelling far, and
+visits contested places early, while their rivals still have other work; left
+to the end, contested places are visited one module after another, with
+nothing to overlap the waits. The oldest request may be passed over so at
+most PATIENCE times (ageing: a request passed over that often is served
+next, so every satisfiable request gets its turn). Across modules, a move
+that can start at once goes before one that must wait, since committing a
+waiting move first would put its path in the way of moves that could run
+now. Repeat until nothing is enabled.
 
 :func:`enabled_actions` lists every enabled action with its parameters, so
 the conformance tests can compare the model's choices with the spec's.
@@ -33,8 +36,9 @@ from tether.model.planning import Geometry
 from tether.model.scheduler import (Commitment, Entry, Execute, Perspective, State, Step, commit_move,
                                     note_waiting, passed_over, placements, reject_request, start_move)
 
-PATIENCE = 3   # how often the oldest request may be passed over by a younger one that can run now
-WINDOW = 32    # per module and cycle, how many requests that can start now are compared
+PATIENCE = 10             # how often a module's oldest committable request may be passed over
+WINDOW = 32               # per module and cycle, how many requests that can start now are compared
+CONTENTION_WEIGHT = 0.1   # s of move time that one clashing request of another module is worth
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,6 +50,20 @@ class Action:
     move: str | None = None
     commitment: Commitment | None = None
     reason: str | None = None
+
+
+def contention(state: State, geo: Geometry, entry: Entry, queued: list[Entry]) -> int:
+    """How many of the other modules' ``queued`` requests head for a place
+    that clashes with ``entry``'s destination."""
+    return sum(1 for q in queued if q.module != entry.module and geo.clash(entry.module, entry.to, q.module, q.to))
+
+
+def cost(state: State, geo: Geometry, entry: Entry, commitment: Commitment, queued: list[Entry],
+         weight: float = CONTENTION_WEIGHT) -> float:
+    """What the policy minimises within a module: the move's time, less
+    ``weight`` per clashing request of another module."""
+    t = path_time(state.profile, commitment.chain[-1][1])
+    return t - weight * contention(state, geo, entry, queued) if weight else t
 
 
 def startable(state: State, geo: Geometry, vid: str, now: float) -> bool:
@@ -89,7 +107,8 @@ def apply(state: State, action: Action, now: float) -> Step:
 
 
 def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo: dict | None = None,
-            choose: Callable[[list[tuple[Entry, Commitment]]], int] | None = None, window: int = WINDOW) -> Step:
+            choose: Callable[[list[tuple[Entry, Commitment]]], int] | None = None, window: int = WINDOW,
+            patience: int = PATIENCE, weight: float = CONTENTION_WEIGHT) -> Step:
     """Take enabled actions by the policy until none is left (one control cycle).
 
     ``memo``: the caller's dict, kept across cycles, for find_commitment's
@@ -97,7 +116,8 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
     module's choice, in the policy's order, the index of the one to commit;
     by default the first that starts now, else the first. ``window``: how
     many requests that can start now are compared per module (1: the oldest
-    of them, service in order)."""
+    of them, else the oldest committable: service in order). ``patience``
+    and ``weight`` (for experiments): PATIENCE and CONTENTION_WEIGHT."""
     events: list[Event] = []
     commands: list[Execute] = []
 
@@ -119,7 +139,9 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
             continue
         best: dict[str, tuple[Entry, Commitment]] = {}          # per module: oldest committable
         now_ok: dict[str, list[tuple[Entry, Commitment]]] = {}  # per module: the first that start now
-        for e in state.queued():
+        later: dict[str, list[tuple[Entry, Commitment]]] = {}   # per module: the others committable
+        queued = state.queued()
+        for e in queued:
             if state.units[e.module].move is not None:
                 state = note_waiting(state, e.id, f"module {e.module} is busy", (e.module,))
                 continue
@@ -134,17 +156,17 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
                 state = note_waiting(state, e.id, c.reason, c.blockers)
                 continue
             best.setdefault(e.module, (e, c))
-            if c.start_now:
-                now_ok.setdefault(e.module, []).append((e, c))
+            (now_ok if c.start_now else later).setdefault(e.module, []).append((e, c))
         if not best:
             break
         picks = []
         for mid, (e, c) in best.items():
-            if mid in now_ok and e.passed < PATIENCE:
-                # the shortest move that can run now (the oldest, if it is one, on ties)
-                picks.append(min(now_ok[mid], key=lambda p: path_time(state.profile, p[1].chain[-1][1])))
-            else:
+            if e.passed >= patience:
                 picks.append((e, c))
+            else:
+                # the cheapest that can run now, else the cheapest (the oldest on ties)
+                options = now_ok.get(mid) or later[mid]
+                picks.append(options[0] if window == 1 else min(options, key=lambda p: cost(state, geo, *p, queued, weight)))
         if choose is None:
             e, c = next((p for p in picks if p[1].start_now), picks[0])
         else:

@@ -232,6 +232,14 @@ def illegal(state: State, entry: Entry, inside) -> str | None:
     return None
 
 
+def release_ready(state: State, entry: Entry) -> bool:
+    """A release may be served only once its process owns the module: served
+    before the acquire it follows, it would change nothing, and the acquire
+    would then leave the module owned for good (§3.2).
+    spec: ReleaseReady"""
+    return not entry.has(Attribute.RELEASE) or state.units[entry.module].owner == entry.process
+
+
 # --- actions ---------------------------------------------------------------
 
 def submit_request(state: State, request: Request, now: float, inside) -> Step:
@@ -314,6 +322,8 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> S
         return disabled(state, f"module {e.module} is owned by {root.owner}")
     if not immediate and rid not in state.serviceable(e.module):
         return disabled(state, f"request {rid} is not serviceable")
+    if not release_ready(state, e):
+        return disabled(state, f"release {rid} comes before {e.process} owns module {e.module}")
     displaced: list[str] = []
     for mid, path in commitment.chain[:-1]:
         why = displacement_refusal(state, e, mid, displaced)

@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 
 from tether.model.events import Event, Quiesce
 from tether.model.planning import ContourGeometry
-from tether.model.policy import WINDOW, advance
+from tether.model.policy import CONTENTION_WEIGHT, PATIENCE, WINDOW, advance
 from tether.model.scheduler import State, complete_move, initial_state, submit_request
 from tether.model.world import Scenario
 from tether.runtime.clock import ManualClock
@@ -33,10 +33,11 @@ class Run:
     makespan: float
 
 
-def simulate(scenario: Scenario, tick: float = TICK, choose=None, window: int = WINDOW) -> Run:
-    """Run the scenario to quiescence. ``choose`` and ``window``: the
-    policy's choice across modules and within one, for experiments (see
-    :func:`tether.model.policy.advance`)."""
+def simulate(scenario: Scenario, tick: float = TICK, choose=None, window: int = WINDOW,
+             patience: int = PATIENCE, weight: float = CONTENTION_WEIGHT) -> Run:
+    """Run the scenario to quiescence. ``choose``, ``window``, ``patience``
+    and ``weight``: the policy's choice across modules and within one, for
+    experiments (see :func:`tether.model.policy.advance`)."""
     geo = ContourGeometry(scenario.workspace, {m.id: m for m in scenario.modules}, scenario.profile)
     clock = ManualClock()
     sim = SimulatedController({m.id: m.at for m in scenario.modules}, clock)
@@ -60,7 +61,7 @@ def simulate(scenario: Scenario, tick: float = TICK, choose=None, window: int = 
             state = step.state
             events.extend(step.events)
             makespan = max(makespan, done.t)
-        step = advance(state, geo, now, memo=memo, choose=choose, window=window)
+        step = advance(state, geo, now, memo=memo, choose=choose, window=window, patience=patience, weight=weight)
         state = step.state
         events.extend(step.events)
         for cmd in step.commands:

@@ -309,11 +309,18 @@ Illegal(r) ==
        /\ moduleOwner[r.module] # r.process
        /\ ~PendingAcquire(r.process, r.module)
 
+\* A release waits until its process owns the module: served before the
+\* acquire it follows, it would change nothing and the acquire would then
+\* leave the module owned for good (§3.2).
+\* model: scheduler.release_ready
+ReleaseReady(r) == "release" \in r.attrs => moduleOwner[r.module] = r.process
+
 \* The daemon may consider r now: its module has no planned move and r is
 \* in the queue being serviced, or r is an immediate request just arrived
 \* for a module its process may move.
 Eligible(r) ==
     /\ ~Planned(r.module)
+    /\ ReleaseReady(r)
     /\ \/ requestState[r.id] = "queued" /\ r.id \in ServicedQueue(r.module)
        \/ requestState[r.id] = "arrived" /\ moduleOwner[r.module] \in {NoProcess, r.process}
 
@@ -571,6 +578,14 @@ OwnershipInv ==
              => ReqOf(moveRequest[m]).process = moduleOwner[m]
         /\ \A i \in ownerQueue[m] : ReqOf(i).process = moduleOwner[m]
         /\ moduleOwner[m] = NoProcess => ownerQueue[m] = {}
+
+\* A release is under way only for the process that owns the module: it is
+\* not served before its process's acquire has taken effect, which would
+\* leave the module owned once both are done (§3.2).
+ReleaseInv ==
+    \A m \in Module :
+        LET r == ReqOf(moveRequest[m])
+        IN Planned(m) /\ r.module = m /\ "release" \in r.attrs => moduleOwner[m] = r.process
 
 \* Immediate and illegal requests are never queued.
 NeverQueuedInv ==

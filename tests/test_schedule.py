@@ -212,12 +212,12 @@ def test_a_request_that_must_wait_is_passed_over_only_a_few_times():
     doc = cell([mod("m1", "south", (100, 150)),
                 mod("m2", "north", (500, 500))],
                [{"process": "p1", "module": "m1", "to": [500, 150]}] +
-               [{"process": "p2", "module": "m1", "to": [100 + 10 * (k % 2), 150]} for k in range(1, 8)],
+               [{"process": "p2", "module": "m1", "to": [100 + 10 * (k % 2), 150]} for k in range(1, 3 * PATIENCE)],
                height=600)
-    doc["modules"][1]["path"] = [[500, 500], [500, 230], [500, 500], [500, 230], [500, 500]]
+    doc["modules"][1]["path"] = [[500, 500], [500, 230]] * (2 * PATIENCE) + [[500, 500]]
     ev = trace(doc)
     order = [c["request"] for c in actions(ev, "Commit") if c["module"] == "m1"]
-    assert "r1" in order and order.index("r1") <= PATIENCE
+    assert "r1" in order and 1 <= order.index("r1") <= PATIENCE
 
 
 def test_a_module_works_through_near_moves_first_but_the_oldest_waits_only_a_few_times():
@@ -225,9 +225,67 @@ def test_a_module_works_through_near_moves_first_but_the_oldest_waits_only_a_few
     # Every move can start at once; r1 is the far one. Shortest move first
     # (r2, r3, ... in turn), until r1 has been passed over PATIENCE times.
     far = [{"process": "p1", "module": "m1", "to": [600, 150]}]
-    near = [{"process": "p1", "module": "m1", "to": [100 + 20 * k, 150]} for k in range(1, 6)]
-    ev = trace(cell([mod("m1", "south", (100, 150))], far + near))
+    near = [{"process": "p1", "module": "m1", "to": [100 + 20 * k, 150]} for k in range(1, PATIENCE + 3)]
+    ev = trace(cell([mod("m1", "south", (100, 150))], far + near, width=1200))
     order = [c["request"] for c in actions(ev, "Commit")]
     assert order[:PATIENCE] == [f"r{k}" for k in range(2, 2 + PATIENCE)]
     assert order[PATIENCE] == "r1"
-    assert sorted(order) == sorted(f"r{k}" for k in range(1, 7))
+    assert sorted(order) == sorted(f"r{k}" for k in range(1, PATIENCE + 4))
+
+
+def test_a_module_visits_a_contested_place_before_a_nearer_free_one():
+    # m1 could start either move at once: r1 to a free place 60 mm away, r2 to
+    # a place 100 mm away that m2's two queued requests also ask for (their
+    # shadows would overlap m1's there). The contested one goes first, while
+    # m2 still has its own move r3 to make; left for later, m2 and m1 would
+    # take turns at that place.
+    doc = cell([mod("m1", "south", (520, 150)), mod("m2", "west", (60, 450))],
+               [{"process": "p1", "module": "m1", "to": [580, 150]},
+                {"process": "p1", "module": "m1", "to": [420, 150]},
+                {"process": "p2", "module": "m2", "to": [60, 300]},
+                {"process": "p2", "module": "m2", "to": [400, 200]},
+                {"process": "p2", "module": "m2", "to": [420, 220]}], width=800, height=700)
+    order = [c["request"] for c in actions(trace(doc), "Commit") if c["module"] == "m1"]
+    assert order[:2] == ["r2", "r1"]
+
+
+def test_contention_counts_other_modules_requests_whose_destinations_clash():
+    from tether.model.planning import ContourGeometry
+    from tether.model.policy import contention
+    from tether.model.scheduler import initial_state, submit_request
+    sc = load_scenario(cell([mod("m1", "south", (300, 150)), mod("m2", "west", (60, 450))],
+                            [{"process": "p", "module": "m1", "to": [420, 150]},
+                             {"process": "p", "module": "m1", "to": [430, 150]},   # same module: not counted
+                             {"process": "p", "module": "m2", "to": [400, 200]},   # overlaps m1 at (420, 150)
+                             {"process": "p", "module": "m2", "to": [60, 500]}],   # far away
+                            width=800, height=700))
+    geo = ContourGeometry(sc.workspace, {m.id: m for m in sc.modules}, sc.profile)
+    state = initial_state(sc)
+    for r in sc.requests:
+        state = submit_request(state, r, 0.0, geo.inside).state
+    queued = state.queued()
+    assert [contention(state, geo, e, queued) for e in queued] == [1, 1, 2, 0]
+
+
+def test_a_release_waits_for_the_acquire_it_follows():
+    # p1 sends acquire (a long move) and release (a short one) at once. The
+    # release is cheaper, but served first it would change nothing and the
+    # acquire would then leave m1 owned for good, locking p2 out.
+    doc = cell([mod("m1", "south", (100, 150))],
+               [{"process": "p1", "module": "m1", "to": [600, 150], "attributes": ["acquire"]},
+                {"process": "p1", "module": "m1", "to": [550, 150], "attributes": ["release"]},
+                {"process": "p2", "module": "m1", "to": [120, 150]}], width=800)
+    ev = trace(doc)
+    order = [c["request"] for c in actions(ev, "Commit")]
+    assert order.index("r1") < order.index("r2")
+    assert [c["owner"] for c in actions(ev, "Complete")][-1] is None
+    assert ev[-1]["action"] == "Quiesce" and ev[-1]["waiting"] == []
+
+
+def test_an_immediate_release_before_its_acquire_has_taken_effect_is_rejected():
+    doc = cell([mod("m1", "south", (100, 150))],
+               [{"process": "p1", "module": "m1", "to": [600, 150], "attributes": ["acquire"]},
+                {"process": "p1", "module": "m1", "to": [550, 150], "attributes": ["release", "immediate"]}],
+               width=800)
+    rejected = {e["request"]: e["reason"] for e in actions(trace(doc), "Reject")}
+    assert "acquire" in rejected["r2"]

@@ -215,6 +215,16 @@ class SchedulerMachine(RuleBasedStateMachine):
                 assert self.state.requests[mv.request].process == owner, (mv, owner)
 
     @invariant()
+    def a_release_is_under_way_only_for_the_owner(self):
+        """spec: ReleaseInv"""
+        if not hasattr(self, "state"):
+            return
+        for mv in self.state.moves.values():
+            e = self.state.requests[mv.request]
+            if e.module == mv.module and e.has(Attribute.RELEASE):
+                assert self.state.units[mv.module].owner == e.process, (mv, e)
+
+    @invariant()
     def immediate_and_illegal_requests_never_queued(self):
         if not hasattr(self, "state"):
             return

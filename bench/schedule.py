@@ -175,7 +175,7 @@ def tie_breaks(policy: dict, tries: int = 15) -> list[str]:
     return out
 
 
-def contention(policy: dict) -> list[str]:
+def overlap(policy: dict) -> list[str]:
     """Makespan / lower bound as the modules' working areas overlap more:
     destinations reaching a fraction of the demo cell's depth (the full
     depth is the demo cell itself: the policy's runs)."""
@@ -266,7 +266,7 @@ def main() -> None:
                  f"speed-up over serial: mean {sum(speedups) / len(speedups):.2f}x, worst {min(speedups):.2f}x")
     lines += in_order(policy)
     lines += tie_breaks(policy)
-    lines += contention(policy)
+    lines += overlap(policy)
     lines += ablation()
     scenario = demo.demo_scenario(300, 7, owning=True)
     run = simulate(scenario)

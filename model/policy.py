@@ -52,7 +52,7 @@ class Action:
     reason: str | None = None
 
 
-def contention(state: State, geo: Geometry, entry: Entry, queued: list[Entry]) -> int:
+def contention(geo: Geometry, entry: Entry, queued: list[Entry]) -> int:
     """How many of the other modules' ``queued`` requests head for a place
     that clashes with ``entry``'s destination."""
     return sum(1 for q in queued if q.module != entry.module and geo.clash(entry.module, entry.to, q.module, q.to))
@@ -63,7 +63,7 @@ def cost(state: State, geo: Geometry, entry: Entry, commitment: Commitment, queu
     """What the policy minimises within a module: the move's time, less
     ``weight`` per clashing request of another module."""
     t = path_time(state.profile, commitment.chain[-1][1])
-    return t - weight * contention(state, geo, entry, queued) if weight else t
+    return t - weight * contention(geo, entry, queued) if weight else t
 
 
 def startable(state: State, geo: Geometry, vid: str, now: float) -> bool:

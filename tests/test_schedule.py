@@ -8,7 +8,18 @@ import sys
 
 import pytest
 
+from dataclasses import replace
+
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from tests.geometry_oracle import shadow_poly
+from tests.strategies import modules, workspaces
+from tether.model.kinematics import Profile
+from tether.model.planning import ContourGeometry
+from tether.model.policy import contention
 from tether.model.scenario import load_scenario
+from tether.model.scheduler import Entry, Status
 from tether.runtime.schedule import simulate
 
 PROFILE = [[2000, 400], [1000, 800]]
@@ -250,8 +261,6 @@ def test_a_module_visits_a_contested_place_before_a_nearer_free_one():
 
 
 def test_contention_counts_other_modules_requests_whose_destinations_clash():
-    from tether.model.planning import ContourGeometry
-    from tether.model.policy import contention
     from tether.model.scheduler import initial_state, submit_request
     sc = load_scenario(cell([mod("m1", "south", (300, 150)), mod("m2", "west", (60, 450))],
                             [{"process": "p", "module": "m1", "to": [420, 150]},
@@ -264,7 +273,27 @@ def test_contention_counts_other_modules_requests_whose_destinations_clash():
     for r in sc.requests:
         state = submit_request(state, r, 0.0, geo.inside).state
     queued = state.queued()
-    assert [contention(state, geo, e, queued) for e in queued] == [1, 1, 2, 0]
+    assert [contention(geo, e, queued) for e in queued] == [1, 1, 2, 0]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.data())
+def test_contention_agrees_with_shapely(data):
+    # Against shapely's intersection of the shadows: a clash is an overlap
+    # of positive area, counted once per other module's request.
+    ws = data.draw(workspaces(max_side=800))
+    mods = {f"m{k}": replace(data.draw(modules(ws, f"m{k}")), tool=(0.0, 0.0)) for k in range(3)}
+    geo = ContourGeometry(ws, mods, Profile(((2000.0, 400.0),)))
+    def place(m):
+        w, h = m.size
+        return (data.draw(st.floats(w / 2, ws.width - w / 2)), data.draw(st.floats(h / 2, ws.height - h / 2)))
+    queued = [Entry(f"r{k}", k, "p", mid, place(mods[mid]), frozenset(), (), Status.QUEUED)
+              for k, mid in enumerate(data.draw(st.lists(st.sampled_from(sorted(mods)), min_size=1, max_size=8)))]
+    for e in queued:
+        mine = shadow_poly(mods[e.module], ws, e.to)
+        expected = sum(1 for q in queued if q.module != e.module
+                       and mine.intersection(shadow_poly(mods[q.module], ws, q.to)).area > 0)
+        assert contention(geo, e, queued) == expected
 
 
 def test_a_release_waits_for_the_acquire_it_follows():

@@ -32,7 +32,7 @@ from tether.model.attributes import Attribute
 from tether.model.geometry import Placement, Stand, Sweep
 from tether.model.planner import PlanStatus
 from tether.model.planning import Geometry
-from tether.model.scheduler import Commitment, Entry, Perspective, State, placements, release_ready
+from tether.model.scheduler import Commitment, Entry, Perspective, State, earlier_ownership, ownership, placements
 from tether.model.world import Point
 
 
@@ -80,9 +80,12 @@ def _find(state: State, geo: Geometry, rid: str, now: float) -> Commitment | Blo
         return Blocked(f"module {e.module} is busy with move {u.move}", (e.module,))
     if u.owner is not None and u.owner != e.process:
         return Blocked(f"module {e.module} is owned by {u.owner}", (f"owner {u.owner}",))
-    if not release_ready(state, e):
-        return Blocked(f"release of module {e.module} waits for the acquire by {e.process} to take effect",
-                       (f"acquire by {e.process}",), static=True)
+    earlier = earlier_ownership(state, e) if ownership(e) else ()
+    if earlier:
+        # Not remembered as a time-independent refusal: the earlier request's
+        # completion need not change anything the memo's fingerprint sees.
+        return Blocked(f"waits for {e.process}'s earlier ownership request {', '.join(earlier)} "
+                       f"for module {e.module} to take effect", earlier)
     straight = e.has(Attribute.STRAIGHT_LINE)
     # Step 2's world is step 1's with less in it (a module sweeping its path
     # also covers its destination), so when step 2 finds nothing neither can

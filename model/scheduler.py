@@ -232,12 +232,22 @@ def illegal(state: State, entry: Entry, inside) -> str | None:
     return None
 
 
-def release_ready(state: State, entry: Entry) -> bool:
-    """A release may be served only once its process owns the module: served
-    before the acquire it follows, it would change nothing, and the acquire
-    would then leave the module owned for good (§3.2).
-    spec: ReleaseReady"""
-    return not entry.has(Attribute.RELEASE) or state.units[entry.module].owner == entry.process
+def earlier_ownership(state: State, entry: Entry) -> tuple[str, ...]:
+    """The acquire and release requests of the entry's process for its module
+    sent before it and not yet done. A process's ownership requests take
+    effect in the order it sent them: served before the acquire it follows,
+    a release would change nothing and the acquire would then leave the
+    module owned for good (§3.2). Pending (immediate) requests are never
+    in that order.
+    spec: EarlierOwnership"""
+    return tuple(e.id for e in sorted(state.requests.values(), key=lambda e: e.seq)
+                 if e.seq < entry.seq and e.process == entry.process and e.module == entry.module
+                 and ownership(e) and e.status in (Status.QUEUED, Status.COMMITTED, Status.MOVING))
+
+
+def ownership(e: Entry) -> bool:
+    """spec: Ownership"""
+    return e.has(Attribute.ACQUIRE) or e.has(Attribute.RELEASE)
 
 
 # --- actions ---------------------------------------------------------------
@@ -322,8 +332,10 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> S
         return disabled(state, f"module {e.module} is owned by {root.owner}")
     if not immediate and rid not in state.serviceable(e.module):
         return disabled(state, f"request {rid} is not serviceable")
-    if not release_ready(state, e):
-        return disabled(state, f"release {rid} comes before {e.process} owns module {e.module}")
+    earlier = earlier_ownership(state, e) if ownership(e) else ()
+    if earlier:
+        return disabled(state, f"{rid} must wait for {', '.join(earlier)}: "
+                               "ownership requests take effect in the order sent")
     displaced: list[str] = []
     for mid, path in commitment.chain[:-1]:
         why = displacement_refusal(state, e, mid, displaced)

@@ -31,7 +31,7 @@ from tether.model.attributes import Attribute, parse_attributes
 from tether.model.grid import Grid, GridGeometry
 from tether.model.kinematics import Profile
 from tether.model.policy import apply, enabled_actions
-from tether.model.scheduler import (Entry, Move, State, Status, Unit, complete_move, submit_request)
+from tether.model.scheduler import (Entry, Move, State, Status, Unit, complete_move, ownership, submit_request)
 from tether.model.world import Request
 from tether.model.errors import TetherError
 from tether.runtime import tlc
@@ -259,7 +259,13 @@ def concretize(s: dict, setting: Setting) -> State:
         units[mid] = Unit(mid, tuple(s["modulePos"][i]), None if owner == "nobody" else owner, vid,
                           tuple(sorted(s["ownerQueue"][i])), tuple(sorted(s["othersQueue"][i])))
     requests, inbox = {}, []
-    for seq, (rid, r) in enumerate(sorted(setting.requests.items())):
+    # Sequence numbers: the ownership requests first, in the order they were
+    # sent (the spec's ownershipOrder), then the rest; only the former's
+    # order means anything to the scheduler's actions.
+    order = [rid for seq in s["ownershipOrder"] for rid in seq]
+    ranked = order + sorted(rid for rid in setting.requests if rid not in order)
+    for seq, rid in enumerate(ranked):
+        r = setting.requests[rid]
         st = s["requestState"][rid]
         if st == "new":
             continue
@@ -278,7 +284,7 @@ def concretize(s: dict, setting: Setting) -> State:
                               tuple(sorted(r["attrs"])), status,
                               reason="illegal" if st == "illegal" else None,
                               moves=tuple(v for v, mv in moves.items() if mv.request == rid))
-    return State(units, requests, moves, PROFILE, precedence=s["precIndex"], next_request=len(requests) + 1,
+    return State(units, requests, moves, PROFILE, precedence=s["precIndex"], next_request=len(ranked) + 1,
                  next_move=len(moves) + 1, inbox=tuple(inbox))
 
 
@@ -315,6 +321,10 @@ def abstract(state: State, setting: Setting) -> tuple:
         ("precIndex", state.precedence),
         ("notified", frozenset(notified)),
         ("requestAge", tuple((rid, 0) for rid in sorted(setting.requests))),
+        ("ownershipOrder", tuple(tuple(e.id for e in sorted(state.requests.values(), key=lambda e: e.seq)
+                                       if e.module == m and ownership(e)
+                                       and e.status in (Status.QUEUED, Status.COMMITTED, Status.MOVING))
+                                 for m in mods)),
     )
 
 
@@ -335,6 +345,7 @@ def canonical(s: dict) -> tuple:
         ("precIndex", s["precIndex"]),
         ("notified", s["notified"]),
         ("requestAge", tuple(sorted(s["requestAge"].items))),
+        ("ownershipOrder", tuple(tuple(seq) for seq in s["ownershipOrder"])),
     )
 
 

@@ -17,4 +17,10 @@ MCRequest ==
       [id |-> "b1", process |-> "p2", module |-> 1, dest |-> <<0, 1>>, attrs |-> {"simple"}],
       [id |-> "c1", process |-> "p3", module |-> 2, dest |-> <<1, 1>>, attrs |-> {"simple"}],
       [id |-> "c2", process |-> "p3", module |-> 1, dest |-> <<0, 0>>, attrs |-> {"release"}] }
+
+\* p1's acquire (a1) and release (a3) take effect in the order sent: once
+\* both are done, p1 no longer owns module 1. (Served on availability
+\* alone, the release could go first and leave module 1 owned for good.)
+ReleasedLastInv ==
+    requestState["a1"] = "done" /\ requestState["a3"] = "done" => moduleOwner[1] # "p1"
 =============================================================================

@@ -33,7 +33,8 @@ CONSTANTS
     Request,      \* the potential requests: records [id, process, module, dest, attrs]
     Ageing,       \* TRUE: the ageing rule (a request passed over most often goes first); FALSE: the paper's pure availability rule
     Reissue,      \* TRUE: a process may send a request again once it is done or rejected (to exhibit starvation)
-    SkipInProgressCheck \* fault injection for *Bug.cfg: TRUE starts committed moves without the IN_PROGRESS check
+    SkipInProgressCheck, \* fault injection for *Bug.cfg: TRUE starts committed moves without the IN_PROGRESS check
+    UnorderedOwnership   \* fault injection for *Bug.cfg: TRUE serves acquire and release requests in any order
 
 Cell == (0 .. Width - 1) \X (0 .. Height - 1)
 Edge == {"south", "north", "east", "west"}
@@ -55,7 +56,7 @@ ASSUME /\ Width \in Nat \ {0} /\ Height \in Nat \ {0}
        /\ \A r \in Request : /\ r.process \in Process /\ r.module \in Module
                              /\ r.attrs \subseteq Attribute /\ r.dest \in Int \X Int
        /\ \A r, q \in Request : r.id = q.id => r = q
-       /\ Ageing \in BOOLEAN /\ Reissue \in BOOLEAN /\ SkipInProgressCheck \in BOOLEAN
+       /\ Ageing \in BOOLEAN /\ Reissue \in BOOLEAN /\ SkipInProgressCheck \in BOOLEAN /\ UnorderedOwnership \in BOOLEAN
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -178,10 +179,11 @@ VARIABLES
     requestState, \* requestState[i]: "new" (not sent), "illegal" / "arrived" (sent, illegal resp. immediate, awaiting the daemon, never queued), "queued", "committed", "done", "rejected"
     precIndex,    \* the global precedence index (§3.3.2): precedence of the last committed request; back to 0 when nothing is planned
     notified,     \* ids of the requests whose process has been notified of completion (§3.1 notify)
-    requestAge    \* requestAge[i]: requests for the same module committed while i waited (always 0 unless Ageing)
+    requestAge,   \* requestAge[i]: requests for the same module committed while i waited (always 0 unless Ageing)
+    ownershipOrder \* ownershipOrder[m]: the queued and committed acquire and release requests for m, in the order they were sent
 
 vars == <<modulePos, moduleOwner, movePath, moveStarted, movePrec, moveRequest,
-          ownerQueue, othersQueue, requestState, precIndex, notified, requestAge>>
+          ownerQueue, othersQueue, requestState, precIndex, notified, requestAge, ownershipOrder>>
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -309,18 +311,25 @@ Illegal(r) ==
        /\ moduleOwner[r.module] # r.process
        /\ ~PendingAcquire(r.process, r.module)
 
-\* A release waits until its process owns the module: served before the
-\* acquire it follows, it would change nothing and the acquire would then
-\* leave the module owned for good (§3.2).
-\* model: scheduler.release_ready
-ReleaseReady(r) == "release" \in r.attrs => moduleOwner[r.module] = r.process
+\* A process's acquire and release requests for one module take effect in
+\* the order it sent them (§3.2 serves requests on availability, but served
+\* before the acquire it follows, a release would change nothing and the
+\* acquire would then leave the module owned for good). EarlierOwnership(r):
+\* the ownership requests of r's process for r's module sent before r and
+\* not yet done (for an immediate r, which is never in the order: all).
+\* model: scheduler.earlier_ownership
+Ownership(r) == {"acquire", "release"} \cap r.attrs # {}
+EarlierOwnership(r) ==
+    LET s == ownershipOrder[r.module]
+        at == IF \E j \in DOMAIN s : s[j] = r.id THEN CHOOSE j \in DOMAIN s : s[j] = r.id ELSE Len(s) + 1
+    IN {s[j] : j \in {j \in 1..(at - 1) : ReqOf(s[j]).process = r.process}}
 
 \* The daemon may consider r now: its module has no planned move and r is
 \* in the queue being serviced, or r is an immediate request just arrived
 \* for a module its process may move.
 Eligible(r) ==
     /\ ~Planned(r.module)
-    /\ ReleaseReady(r)
+    /\ UnorderedOwnership \/ (Ownership(r) => EarlierOwnership(r) = {})
     /\ \/ requestState[r.id] = "queued" /\ r.id \in ServicedQueue(r.module)
        \/ requestState[r.id] = "arrived" /\ moduleOwner[r.module] \in {NoProcess, r.process}
 
@@ -376,6 +385,9 @@ SubmitRequest(r) ==
               /\ requestState' = [requestState EXCEPT ![r.id] = "queued"]
               /\ othersQueue' = [othersQueue EXCEPT ![m] = @ \cup {r.id}]
               /\ UNCHANGED ownerQueue
+    /\ ownershipOrder' = IF Ownership(r) /\ ~Illegal(r) /\ "immediate" \notin r.attrs
+                         THEN [ownershipOrder EXCEPT ![r.module] = Append(@, r.id)]
+                         ELSE ownershipOrder
     /\ notified' = notified \ {r.id}
     /\ UNCHANGED <<modulePos, moduleOwner, movePath, moveStarted, movePrec,
                    moveRequest, precIndex, requestAge>>
@@ -408,6 +420,8 @@ CompleteMove(m) ==
                             ELSE othersQueue
           /\ requestState' = IF own THEN [requestState EXCEPT ![i] = "done"] ELSE requestState
           /\ notified' = IF own /\ "notify" \in r.attrs THEN notified \cup {i} ELSE notified
+          /\ ownershipOrder' = IF own THEN [ownershipOrder EXCEPT ![m] = SelectSeq(@, LAMBDA x : x # i)]
+                               ELSE ownershipOrder
     /\ movePath' = [movePath EXCEPT ![m] = << >>]
     /\ moveStarted' = [moveStarted EXCEPT ![m] = FALSE]
     /\ movePrec' = [movePrec EXCEPT ![m] = 0]
@@ -430,7 +444,7 @@ RejectRequest(r) ==
        \/ requestState[r.id] = "arrived" /\ ~(Eligible(r) /\ Step1Path(r) # << >>)
     /\ requestState' = [requestState EXCEPT ![r.id] = "rejected"]
     /\ UNCHANGED <<modulePos, moduleOwner, movePath, moveStarted, movePrec,
-                   moveRequest, ownerQueue, othersQueue, precIndex, notified, requestAge>>
+                   moveRequest, ownerQueue, othersQueue, precIndex, notified, requestAge, ownershipOrder>>
 
 \* The daemon turns request r into committed moves (§3.3.1), trying in turn:
 \* step 1, a path in the COMMITTED perspective: commit it and start it now;
@@ -467,7 +481,7 @@ CommitMove(r) ==
                        ELSE IF requestState[i] = "queued" /\ ReqOf(i).module = m
                        THEN requestAge[i] + 1 ELSE requestAge[i]]
                ELSE requestAge
-    /\ UNCHANGED <<modulePos, moduleOwner, notified>>
+    /\ UNCHANGED <<modulePos, moduleOwner, notified, ownershipOrder>>
 
 \* The daemon starts m's committed move when its path is free in the
 \* IN_PROGRESS perspective of its precedence (§3.3.2).
@@ -477,7 +491,7 @@ StartMove(m) ==
     /\ SkipInProgressCheck \/ Swept(m, movePath[m]) \cap InProgressBlocked(m, movePrec[m]) = {}
     /\ moveStarted' = [moveStarted EXCEPT ![m] = TRUE]
     /\ UNCHANGED <<modulePos, moduleOwner, movePath, movePrec, moveRequest,
-                   ownerQueue, othersQueue, requestState, precIndex, notified, requestAge>>
+                   ownerQueue, othersQueue, requestState, precIndex, notified, requestAge, ownershipOrder>>
 
 -----------------------------------------------------------------------------
 Init ==
@@ -493,6 +507,7 @@ Init ==
     /\ precIndex = 0
     /\ notified = {}
     /\ requestAge = [i \in RequestId |-> 0]
+    /\ ownershipOrder = [m \in Module |-> << >>]
 
 Scheduler ==
     \/ \E r \in Request : RejectRequest(r)
@@ -545,6 +560,7 @@ TypeOK ==
     /\ precIndex \in Int /\ precIndex <= 0
     /\ notified \subseteq RequestId
     /\ requestAge \in [RequestId -> Nat]
+    /\ ownershipOrder \in [Module -> Seq(RequestId)]
     /\ \A m \in Module : ModuleState(m) \in {"MOVING", "COMMITTED", "WAITING", "IDLE"}
 TypeOKInv == TypeOK
 
@@ -579,13 +595,18 @@ OwnershipInv ==
         /\ \A i \in ownerQueue[m] : ReqOf(i).process = moduleOwner[m]
         /\ moduleOwner[m] = NoProcess => ownerQueue[m] = {}
 
-\* A release is under way only for the process that owns the module: it is
-\* not served before its process's acquire has taken effect, which would
-\* leave the module owned once both are done (§3.2).
-ReleaseInv ==
+\* The ownership order holds each queued or committed acquire and release
+\* request once, under its module, and no other; a planned one is the
+\* first of its process's there (they take effect in the order sent).
+OwnershipOrderInv ==
     \A m \in Module :
-        LET r == ReqOf(moveRequest[m])
-        IN Planned(m) /\ r.module = m /\ "release" \in r.attrs => moduleOwner[m] = r.process
+        LET s == ownershipOrder[m] IN
+        /\ \A j, k \in DOMAIN s : j # k => s[j] # s[k]
+        /\ {s[j] : j \in DOMAIN s} =
+             {i \in RequestId : /\ ReqOf(i).module = m /\ Ownership(ReqOf(i))
+                               /\ requestState[i] \in {"queued", "committed"}}
+        /\ Planned(m) /\ ReqOf(moveRequest[m]).module = m /\ Ownership(ReqOf(moveRequest[m]))
+             => EarlierOwnership(ReqOf(moveRequest[m])) = {}
 
 \* Immediate and illegal requests are never queued.
 NeverQueuedInv ==

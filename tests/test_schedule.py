@@ -317,4 +317,27 @@ def test_an_immediate_release_before_its_acquire_has_taken_effect_is_rejected():
                 {"process": "p1", "module": "m1", "to": [550, 150], "attributes": ["release", "immediate"]}],
                width=800)
     rejected = {e["request"]: e["reason"] for e in actions(trace(doc), "Reject")}
-    assert "acquire" in rejected["r2"]
+    assert "earlier ownership request r1" in rejected["r2"]
+
+
+def test_a_release_then_an_acquire_leave_the_module_owned():
+    # p1 acquires m1 (r1), then lets it go (r2, a long move) and takes it back
+    # (r3, a short one). Cheaper, r3 would go first and r2 would then leave
+    # m1 free; in the order sent p1 owns m1 at the end.
+    doc = cell([mod("m1", "south", (100, 150))],
+               [{"process": "p1", "module": "m1", "to": [150, 150], "attributes": ["acquire"]},
+                {"process": "p1", "module": "m1", "to": [650, 150], "attributes": ["release"]},
+                {"process": "p1", "module": "m1", "to": [600, 150], "attributes": ["acquire"]}], width=800)
+    ev = trace(doc)
+    assert [c["request"] for c in actions(ev, "Commit")] == ["r1", "r2", "r3"]
+    assert [c["owner"] for c in actions(ev, "Complete")] == ["p1", None, "p1"]
+
+
+def test_a_second_release_is_served_too():
+    doc = cell([mod("m1", "south", (100, 150))],
+               [{"process": "p1", "module": "m1", "to": [150, 150], "attributes": ["acquire"]},
+                {"process": "p1", "module": "m1", "to": [600, 150], "attributes": ["release"]},
+                {"process": "p1", "module": "m1", "to": [300, 150], "attributes": ["release"]}], width=800)
+    ev = trace(doc)
+    assert [c["owner"] for c in actions(ev, "Complete")] == ["p1", None, None]
+    assert ev[-1]["waiting"] == []

@@ -215,14 +215,20 @@ class SchedulerMachine(RuleBasedStateMachine):
                 assert self.state.requests[mv.request].process == owner, (mv, owner)
 
     @invariant()
-    def a_release_is_under_way_only_for_the_owner(self):
-        """spec: ReleaseInv"""
+    def ownership_requests_take_effect_in_the_order_sent(self):
+        """spec: OwnershipOrderInv. Checked with its own scan: no acquire or
+        release is planned while an older one of its process for its module
+        is still outstanding."""
         if not hasattr(self, "state"):
             return
+        reqs = self.state.requests.values()
+        def changes_owner(e):
+            return bool({Attribute.ACQUIRE, Attribute.RELEASE} & e.attributes)
         for mv in self.state.moves.values():
             e = self.state.requests[mv.request]
-            if e.module == mv.module and e.has(Attribute.RELEASE):
-                assert self.state.units[mv.module].owner == e.process, (mv, e)
+            if e.module == mv.module and changes_owner(e):
+                assert not [q for q in reqs if q.seq < e.seq and q.process == e.process and q.module == e.module
+                            and changes_owner(q) and q.status in (Status.QUEUED, Status.COMMITTED, Status.MOVING)]
 
     @invariant()
     def immediate_and_illegal_requests_never_queued(self):

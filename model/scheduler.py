@@ -119,6 +119,7 @@ class State:
     next_request: int = 1
     next_move: int = 1
     inbox: tuple[str, ...] = ()       # submitted, not yet judged
+    left: frozenset[str] = frozenset()   # the processes that have left
 
     # --- derived ------------------------------------------------------------
 
@@ -258,6 +259,8 @@ def submit_request(state: State, request: Request, now: float, inside) -> Step:
     else the others queue (§3.2); an illegal or immediate one waits, unqueued,
     for the daemon's verdict. ``inside(module, at)`` is geometry's.
     spec: SubmitRequest"""
+    if request.process in state.left:
+        return disabled(state, f"process {request.process} has left")
     rid = request.id
     if rid is None:
         n = state.next_request
@@ -453,7 +456,7 @@ def complete_move(state: State, vid: str, now: float) -> Step:
         return Step(replace(state, units=units, moves=moves, precedence=precedence),
                     (Complete(now, vid, mv.module, mv.path[-1], u.owner),))
     if e.module == mv.module:
-        if e.has(Attribute.ACQUIRE):
+        if e.has(Attribute.ACQUIRE) and e.process not in state.left:
             # The new owner's own requests for the module move to its owner queue.
             mine = tuple(r for r in u.others_queue if requests[r].process == e.process)
             u = replace(u, owner=e.process, owner_queue=u.owner_queue + mine,
@@ -486,9 +489,14 @@ def note_waiting(state: State, rid: str, reason: str, blockers: tuple[str, ...])
     return replace(state, requests={**state.requests, rid: replace(e, reason=reason, blockers=blockers)})
 
 
-def release_process(state: State, process: str, now: float) -> Step:
-    """A process leaves: what it owned is released; its queued and pending
-    requests are withdrawn (its planned moves still finish). spec: LeaveProcess"""
+def leave_process(state: State, process: str, now: float) -> Step:
+    """A process leaves (its session ends, or it dies): what it owned is
+    released; its requests not yet committed are withdrawn, and it may send
+    no more. Its planned moves still finish (the planning state stays
+    consistent), but an acquire among them no longer takes effect.
+    spec: LeaveProcess"""
+    if process in state.left:
+        return disabled(state, f"process {process} has left already")
     units = dict(state.units)
     requests = dict(state.requests)
     events: list[Event] = []
@@ -503,7 +511,7 @@ def release_process(state: State, process: str, now: float) -> Step:
             units[mid] = replace(u, owner=None, owner_queue=(), others_queue=xq + oq)
         else:
             units[mid] = replace(u, owner_queue=oq, others_queue=xq)
-    new = replace(state, units=units, requests=requests,
+    new = replace(state, units=units, requests=requests, left=state.left | {process},
                   inbox=tuple(r for r in state.inbox if requests[r].status is Status.PENDING))
     return Step(new, tuple(events))
 

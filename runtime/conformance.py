@@ -31,13 +31,13 @@ from tether.model.attributes import Attribute, parse_attributes
 from tether.model.grid import Grid, GridGeometry
 from tether.model.kinematics import Profile
 from tether.model.policy import apply, enabled_actions
-from tether.model.scheduler import (Entry, Move, State, Status, Unit, complete_move, ownership, submit_request)
+from tether.model.scheduler import (Entry, Move, State, Status, Unit, complete_move, leave_process, ownership, submit_request)
 from tether.model.world import Request
 from tether.model.errors import TetherError
 from tether.runtime import tlc
 
 SPEC = Path(__file__).resolve().parent.parent / "spec"
-CONFIGURATIONS = ("MC2", "MC3", "MCEdge", "MCOwn")
+CONFIGURATIONS = ("MC2", "MC3", "MCEdge", "MCOwn", "MCLeave")
 PROFILE = Profile.from_pairs([[1.0, 1.0]])   # times are irrelevant on the grid
 
 
@@ -186,7 +186,7 @@ def explore(name: str, progress=sys.stderr) -> Graph:
         (work / f"Conf{name}.tla").write_text(
             f"---- MODULE Conf{name} ----\nEXTENDS {name}\n"
             'ASSUME PrintT(<<"tether-constants", [width |-> Width, height |-> Height, cable |-> Cable, '
-            "request |-> Request, process |-> Process]>>)\n====\n")
+            "request |-> Request, process |-> Process, leaving |-> Leaving]>>)\n====\n")
         (work / f"Conf{name}.cfg").write_text("\n".join(keep) + "\nINVARIANT TypeOKInv\n")
         result = tlc.run_tlc(work / f"Conf{name}.tla", work / f"Conf{name}.cfg", workers=1,
                              args=["-deadlock", "-dump", "dot,actionlabels", str(work / "graph"), "-fp", "0"],
@@ -227,6 +227,7 @@ class Setting:
     modules: list[int]
     grid: Grid
     requests: dict[str, Rec]
+    processes: tuple[str, ...] = ()   # those that may leave (Leaving), else none
     geometry: GridGeometry = field(init=False)
 
     def __post_init__(self) -> None:
@@ -238,7 +239,8 @@ class Setting:
         modules = list(range(1, len(cable) + 1))
         grid = Grid(constants["width"], constants["height"], {str(m): cable[m - 1] for m in modules})
         requests = {r["id"]: r for r in constants["request"]}
-        return Setting(modules, grid, requests)
+        leaving = tuple(sorted(constants["process"])) if constants["leaving"] else ()
+        return Setting(modules, grid, requests, leaving)
 
 
 _STATUS = {"queued": Status.QUEUED, "done": Status.DONE, "rejected": Status.REJECTED}
@@ -285,7 +287,7 @@ def concretize(s: dict, setting: Setting) -> State:
                               reason="illegal" if st == "illegal" else None,
                               moves=tuple(v for v, mv in moves.items() if mv.request == rid))
     return State(units, requests, moves, PROFILE, precedence=s["precIndex"], next_request=len(ranked) + 1,
-                 next_move=len(moves) + 1, inbox=tuple(inbox))
+                 next_move=len(moves) + 1, inbox=tuple(inbox), left=frozenset(s["processLeft"]))
 
 
 def abstract(state: State, setting: Setting) -> tuple:
@@ -325,6 +327,7 @@ def abstract(state: State, setting: Setting) -> tuple:
                                        if e.module == m and ownership(e)
                                        and e.status in (Status.QUEUED, Status.COMMITTED, Status.MOVING))
                                  for m in mods)),
+        ("processLeft", frozenset(state.left)),
     )
 
 
@@ -346,6 +349,7 @@ def canonical(s: dict) -> tuple:
         ("notified", s["notified"]),
         ("requestAge", tuple(sorted(s["requestAge"].items))),
         ("ownershipOrder", tuple(tuple(seq) for seq in s["ownershipOrder"])),
+        ("processLeft", s["processLeft"]),
     )
 
 
@@ -363,10 +367,16 @@ def successors(state: State, setting: Setting) -> list[tuple[str, State]]:
     for rid, r in sorted(setting.requests.items()):
         if rid not in state.requests:
             req = Request(r["process"], str(r["module"]), tuple(r["dest"]), tuple(sorted(r["attrs"])), id=rid)
-            out.append(("SubmitRequest", submit_request(state, req, 0.0, geo.inside).state))
+            step = submit_request(state, req, 0.0, geo.inside)
+            if step.enabled:
+                out.append(("SubmitRequest", step.state))
     for vid, mv in state.moves.items():
         if mv.started is not None:
             out.append(("CompleteMove", complete_move(state, vid, 0.0).state))
+    for p in setting.processes:
+        step = leave_process(state, p, 0.0)
+        if step.enabled:
+            out.append(("LeaveProcess", step.state))
     return out
 
 

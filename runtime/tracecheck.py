@@ -23,7 +23,7 @@ from tether.runtime import tlc
 from tether.runtime.conformance import CONFIGURATIONS, SPEC, Setting, abstract, concretize, explore, successors
 
 VARS = ("modulePos", "moduleOwner", "movePath", "moveStarted", "movePrec", "moveRequest",
-        "ownerQueue", "othersQueue", "requestState", "precIndex", "notified", "requestAge", "ownershipOrder")
+        "ownerQueue", "othersQueue", "requestState", "precIndex", "notified", "requestAge", "ownershipOrder", "processLeft")
 
 
 def tla(value: object) -> str:

@@ -97,7 +97,13 @@ Finish(m) ==
     /\ inMotion' = [inMotion EXCEPT ![m] = {}]
     /\ moveFor' = [moveFor EXCEPT ![m] = NoProcess]
 
+\* Process p leaves: nobody owns what it owned.
+Leave(p) ==
+    /\ moduleOwner' = [m \in Module |-> IF moduleOwner[m] = p THEN NoProcess ELSE moduleOwner[m]]
+    /\ UNCHANGED <<modulePos, inMotion, moveFor>>
+
 Next ==
+    \/ \E p \in Process : Leave(p)
     \/ \E M \in SUBSET Module, p \in Process : Commit(M, p)
     \/ \E m \in Module : Begin(m)
     \/ \E m \in Module : Finish(m)

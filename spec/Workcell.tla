@@ -34,7 +34,8 @@ CONSTANTS
     Ageing,       \* TRUE: the ageing rule (a request passed over most often goes first); FALSE: the paper's pure availability rule
     Reissue,      \* TRUE: a process may send a request again once it is done or rejected (to exhibit starvation)
     SkipInProgressCheck, \* fault injection for *Bug.cfg: TRUE starts committed moves without the IN_PROGRESS check
-    UnorderedOwnership   \* fault injection for *Bug.cfg: TRUE serves acquire and release requests in any order
+    UnorderedOwnership,  \* fault injection for *Bug.cfg: TRUE serves acquire and release requests in any order
+    Leaving              \* TRUE: a process may leave at any time (LeaveProcess)
 
 Cell == (0 .. Width - 1) \X (0 .. Height - 1)
 Edge == {"south", "north", "east", "west"}
@@ -57,6 +58,7 @@ ASSUME /\ Width \in Nat \ {0} /\ Height \in Nat \ {0}
                              /\ r.attrs \subseteq Attribute /\ r.dest \in Int \X Int
        /\ \A r, q \in Request : r.id = q.id => r = q
        /\ Ageing \in BOOLEAN /\ Reissue \in BOOLEAN /\ SkipInProgressCheck \in BOOLEAN /\ UnorderedOwnership \in BOOLEAN
+       /\ Leaving \in BOOLEAN
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -180,10 +182,11 @@ VARIABLES
     precIndex,    \* the global precedence index (§3.3.2): precedence of the last committed request; back to 0 when nothing is planned
     notified,     \* ids of the requests whose process has been notified of completion (§3.1 notify)
     requestAge,   \* requestAge[i]: requests for the same module committed while i waited (always 0 unless Ageing)
-    ownershipOrder \* ownershipOrder[m]: the queued and committed acquire and release requests for m, in the order they were sent
+    ownershipOrder, \* ownershipOrder[m]: the queued and committed acquire and release requests for m, in the order they were sent
+    processLeft   \* the processes that have left (their session ended, or they died)
 
 vars == <<modulePos, moduleOwner, movePath, moveStarted, movePrec, moveRequest,
-          ownerQueue, othersQueue, requestState, precIndex, notified, requestAge, ownershipOrder>>
+          ownerQueue, othersQueue, requestState, precIndex, notified, requestAge, ownershipOrder, processLeft>>
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -368,6 +371,7 @@ AgedFirst(r) ==
 \* (§3.2); illegal and immediate ones await the daemon's verdict unqueued.
 \* model: scheduler.submit_request
 SubmitRequest(r) ==
+    /\ r.process \notin processLeft
     /\ \/ requestState[r.id] = "new"
        \/ Reissue /\ requestState[r.id] \in {"done", "rejected"}
     /\ LET m == r.module IN
@@ -390,7 +394,7 @@ SubmitRequest(r) ==
                          ELSE ownershipOrder
     /\ notified' = notified \ {r.id}
     /\ UNCHANGED <<modulePos, moduleOwner, movePath, moveStarted, movePrec,
-                   moveRequest, precIndex, requestAge>>
+                   moveRequest, precIndex, requestAge, processLeft>>
 
 \* A motion finishes (§3.3): module m arrives at its destination.  If the
 \* move was m's own request, that request is done: its process acquires or
@@ -403,7 +407,7 @@ CompleteMove(m) ==
     /\ LET i == moveRequest[m]
            r == ReqOf(i)
            own == r.module = m
-           owner2 == IF own /\ "acquire" \in r.attrs THEN r.process
+           owner2 == IF own /\ "acquire" \in r.attrs /\ r.process \notin processLeft THEN r.process
                      ELSE IF own /\ "release" \in r.attrs /\ moduleOwner[m] = r.process
                      THEN NoProcess
                      ELSE moduleOwner[m]
@@ -429,7 +433,24 @@ CompleteMove(m) ==
     \* Precedences are compared only among planned moves: with none left the
     \* index may start afresh (this keeps Reissue models finite).
     /\ precIndex' = IF \A n \in Module \ {m} : ~Planned(n) THEN 0 ELSE precIndex
-    /\ UNCHANGED requestAge
+    /\ UNCHANGED <<requestAge, processLeft>>
+
+\* A process leaves (its session ends, or it dies; DESIGN.md §9): what it
+\* owns is released, its requests not yet committed are withdrawn
+\* (rejected), and it sends no more. Its planned moves still finish, so
+\* the planning state stays consistent, but an acquire among them no
+\* longer takes effect.
+\* model: scheduler.leave_process
+LeaveProcess(p) ==
+    /\ Leaving /\ p \notin processLeft
+    /\ LET gone == {i \in RequestId : ReqOf(i).process = p /\ requestState[i] \in {"illegal", "arrived", "queued"}}
+       IN /\ processLeft' = processLeft \cup {p}
+          /\ requestState' = [i \in RequestId |-> IF i \in gone THEN "rejected" ELSE requestState[i]]
+          /\ moduleOwner' = [m \in Module |-> IF moduleOwner[m] = p THEN NoProcess ELSE moduleOwner[m]]
+          /\ ownerQueue' = [m \in Module |-> IF moduleOwner[m] = p THEN {} ELSE ownerQueue[m] \ gone]
+          /\ othersQueue' = [m \in Module |-> (othersQueue[m] \cup (IF moduleOwner[m] = p THEN ownerQueue[m] ELSE {})) \ gone]
+          /\ ownershipOrder' = [m \in Module |-> SelectSeq(ownershipOrder[m], LAMBDA i : i \notin gone)]
+    /\ UNCHANGED <<modulePos, movePath, moveStarted, movePrec, moveRequest, precIndex, notified, requestAge>>
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -444,7 +465,8 @@ RejectRequest(r) ==
        \/ requestState[r.id] = "arrived" /\ ~(Eligible(r) /\ Step1Path(r) # << >>)
     /\ requestState' = [requestState EXCEPT ![r.id] = "rejected"]
     /\ UNCHANGED <<modulePos, moduleOwner, movePath, moveStarted, movePrec,
-                   moveRequest, ownerQueue, othersQueue, precIndex, notified, requestAge, ownershipOrder>>
+                   moveRequest, ownerQueue, othersQueue, precIndex, notified, requestAge, ownershipOrder,
+                   processLeft>>
 
 \* The daemon turns request r into committed moves (§3.3.1), trying in turn:
 \* step 1, a path in the COMMITTED perspective: commit it and start it now;
@@ -481,7 +503,7 @@ CommitMove(r) ==
                        ELSE IF requestState[i] = "queued" /\ ReqOf(i).module = m
                        THEN requestAge[i] + 1 ELSE requestAge[i]]
                ELSE requestAge
-    /\ UNCHANGED <<modulePos, moduleOwner, notified, ownershipOrder>>
+    /\ UNCHANGED <<modulePos, moduleOwner, notified, ownershipOrder, processLeft>>
 
 \* The daemon starts m's committed move when its path is free in the
 \* IN_PROGRESS perspective of its precedence (§3.3.2).
@@ -491,7 +513,8 @@ StartMove(m) ==
     /\ SkipInProgressCheck \/ Swept(m, movePath[m]) \cap InProgressBlocked(m, movePrec[m]) = {}
     /\ moveStarted' = [moveStarted EXCEPT ![m] = TRUE]
     /\ UNCHANGED <<modulePos, moduleOwner, movePath, movePrec, moveRequest,
-                   ownerQueue, othersQueue, requestState, precIndex, notified, requestAge, ownershipOrder>>
+                   ownerQueue, othersQueue, requestState, precIndex, notified, requestAge, ownershipOrder,
+                   processLeft>>
 
 -----------------------------------------------------------------------------
 Init ==
@@ -508,6 +531,7 @@ Init ==
     /\ notified = {}
     /\ requestAge = [i \in RequestId |-> 0]
     /\ ownershipOrder = [m \in Module |-> << >>]
+    /\ processLeft = {}
 
 Scheduler ==
     \/ \E r \in Request : RejectRequest(r)
@@ -517,6 +541,7 @@ Scheduler ==
 Environment ==
     \/ \E r \in Request : SubmitRequest(r)
     \/ \E m \in Module : CompleteMove(m)
+    \/ \E p \in Process : LeaveProcess(p)
 
 Next == Scheduler \/ Environment
 
@@ -561,6 +586,7 @@ TypeOK ==
     /\ notified \subseteq RequestId
     /\ requestAge \in [RequestId -> Nat]
     /\ ownershipOrder \in [Module -> Seq(RequestId)]
+    /\ processLeft \subseteq Process
     /\ \A m \in Module : ModuleState(m) \in {"MOVING", "COMMITTED", "WAITING", "IDLE"}
 TypeOKInv == TypeOK
 
@@ -607,6 +633,12 @@ OwnershipOrderInv ==
                                /\ requestState[i] \in {"queued", "committed"}}
         /\ Planned(m) /\ ReqOf(moveRequest[m]).module = m /\ Ownership(ReqOf(moveRequest[m]))
              => EarlierOwnership(ReqOf(moveRequest[m])) = {}
+
+\* A process that left owns nothing and has nothing waiting to be served.
+LeftInv ==
+    \A p \in processLeft :
+        /\ \A m \in Module : moduleOwner[m] # p
+        /\ \A i \in RequestId : ReqOf(i).process = p => requestState[i] \notin {"illegal", "arrived", "queued"}
 
 \* Immediate and illegal requests are never queued.
 NeverQueuedInv ==

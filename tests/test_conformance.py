@@ -1,10 +1,11 @@
-"""The model's scheduler on the spec's grid against TLC's state graph (MC2 and MCEdge, fast slice).
+"""The model's scheduler on the spec's grid against TLC's state graph (MC2, MCEdge, MCLeave: fast slice).
 
 `make conformance` runs the same check on every conformance configuration.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import shutil
 
@@ -15,6 +16,7 @@ from hypothesis.stateful import RuleBasedStateMachine, rule
 
 import tether.model.commitment as commitment
 import tether.model.policy as policy
+import tether.model.scheduler as scheduler
 from tether.runtime import conformance as C
 
 pytestmark = pytest.mark.skipif(shutil.which("java") is None, reason="TLC needs java")
@@ -62,6 +64,33 @@ def test_a_broken_model_is_caught_with_a_readable_diff(mc2, monkeypatch):
     text = "\n".join(report.problems)
     assert "the model takes StartMove -> a state TLC does not have" in text
     assert "moveStarted: before" in text
+
+
+@pytest.fixture(scope="module")
+def mcleave():
+    return C.explore("MCLeave", progress=None)
+
+
+def test_mcleave_every_state_every_edge(mcleave):
+    report = C.check(mcleave, "MCLeave")
+    assert report.ok, "\n".join(report.problems)
+    assert report.matched == report.edges > 0
+    assert any(a == "LeaveProcess" for edges in mcleave.edges.values() for a, _ in edges)
+
+
+def test_an_acquire_taking_effect_after_its_process_left_disagrees_with_the_spec(mcleave, monkeypatch):
+    # The model forgetting who has left: an acquire under way when its
+    # process leaves still makes it the owner, for good.
+    real = scheduler.complete_move
+
+    def complete_forgetting(state, vid, now):
+        step = real(dataclasses.replace(state, left=frozenset()), vid, now)
+        return dataclasses.replace(step, state=dataclasses.replace(step.state, left=state.left))
+
+    monkeypatch.setattr(C, "complete_move", complete_forgetting)
+    report = C.check(mcleave, "MCLeave", limit=3)
+    assert not report.ok
+    assert "TLC has CompleteMove" in "\n".join(report.problems)
 
 
 def test_values_as_tlc_prints_them():

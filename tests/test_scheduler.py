@@ -15,7 +15,7 @@ from tether.model.kinematics import Profile, position_at
 from tether.model.planning import ContourGeometry
 from tether.model.policy import advance
 from tether.model.scenario import first_overlap
-from tether.model.scheduler import (ModuleState, State, Status, complete_move, initial_state, release_process,
+from tether.model.scheduler import (ModuleState, State, Status, complete_move, initial_state, leave_process,
                                     submit_request)
 from tether.model.world import Edge, Module, Request, Scenario, Workspace
 
@@ -93,6 +93,7 @@ class SchedulerMachine(RuleBasedStateMachine):
         self.state = initial_state(self.scenario)
         self.now = 0.0
         self.events = []
+        self.incarnation = {}   # process -> how often it has left
         self.memo = {}     # the daemon keeps find_commitment's memo across cycles; so do we
         self.cycle()
 
@@ -116,8 +117,10 @@ class SchedulerMachine(RuleBasedStateMachine):
         y = round(h / 2 + fy * (WS.height - h))
         if outside == 0:
             x += WS.width
+        process = f"{process}.{self.incarnation.get(process, 0)}"   # a process that left comes back anew
         step = submit_request(self.state, Request(process, module, (float(x), float(y)), tuple(attrs)), self.now,
                               self.geo.inside)
+        assert step.enabled, step.why
         self.state = step.state
         self.events.extend(step.events)
         self.cycle()
@@ -150,7 +153,11 @@ class SchedulerMachine(RuleBasedStateMachine):
     @precondition(lambda self: hasattr(self, "state"))
     @rule(process=st.sampled_from(PROCESSES))
     def leave(self, process):
-        step = release_process(self.state, process, self.now)
+        name = f"{process}.{self.incarnation.get(process, 0)}"
+        step = leave_process(self.state, name, self.now)
+        assert step.enabled, step.why
+        assert not leave_process(step.state, name, self.now).enabled
+        self.incarnation[process] = self.incarnation.get(process, 0) + 1
         self.state = step.state
         self.events.extend(step.events)
         self.cycle()
@@ -231,6 +238,17 @@ class SchedulerMachine(RuleBasedStateMachine):
                             and changes_owner(q) and q.status in (Status.QUEUED, Status.COMMITTED, Status.MOVING)]
 
     @invariant()
+    def a_process_that_left_owns_nothing_and_waits_for_nothing(self):
+        """spec: LeftInv"""
+        if not hasattr(self, "state"):
+            return
+        for u in self.state.units.values():
+            assert u.owner not in self.state.left
+        for e in self.state.requests.values():
+            if e.process in self.state.left:
+                assert e.status not in (Status.PENDING, Status.QUEUED), e
+
+    @invariant()
     def immediate_and_illegal_requests_never_queued(self):
         if not hasattr(self, "state"):
             return
@@ -273,3 +291,20 @@ class SchedulerMachine(RuleBasedStateMachine):
 TestScheduler = SchedulerMachine.TestCase
 TestScheduler.settings = settings(max_examples=120, stateful_step_count=30, deadline=None,
                                   suppress_health_check=[HealthCheck.too_slow])
+
+
+def test_an_acquire_under_way_when_its_process_leaves_takes_no_effect():
+    mods = (Module("m1", (100.0, 100.0), Edge.SOUTH, (100.0, 150.0)),)
+    sc = Scenario(WS, mods, PROFILE)
+    geo = ContourGeometry(WS, {m.id: m for m in mods}, PROFILE)
+    state = initial_state(sc)
+    state = submit_request(state, Request("p1", "m1", (400.0, 150.0), ("acquire",)), 0.0, geo.inside).state
+    state = submit_request(state, Request("p1", "m1", (700.0, 150.0)), 0.0, geo.inside).state
+    state = advance(state, geo, 0.0).state
+    moving = [mv for mv in state.moves.values() if mv.started is not None]
+    assert [mv.request for mv in moving] == ["r1"]
+    step = leave_process(state, "p1", 0.1)
+    assert [e.request for e in step.events] == ["r2"]           # withdrawn, with a Reject event
+    state = complete_move(step.state, moving[0].id, 1.0).state
+    assert state.units["m1"].owner is None and state.requests["r1"].status is Status.DONE
+    assert not submit_request(state, Request("p1", "m1", (200.0, 150.0)), 1.0, geo.inside).enabled

@@ -137,42 +137,60 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         if first is not None:
             state = take(start_move(state, first, True, now))
             continue
-        best: dict[str, tuple[Entry, Commitment]] = {}          # per module: oldest committable
-        now_ok: dict[str, list[tuple[Entry, Commitment]]] = {}  # per module: the first that start now
-        later: dict[str, list[tuple[Entry, Commitment]]] = {}   # per module: the others committable
-        queued = state.queued()
-        for e in queued:
-            if state.units[e.module].move is not None:
-                state = note_waiting(state, e.id, f"module {e.module} is busy", (e.module,))
-                continue
-            if e.id not in state.serviceable(e.module):
-                owner = state.units[e.module].owner
-                state = note_waiting(state, e.id, f"module {e.module} is owned by {owner}", (f"owner {owner}",))
-                continue
-            if len(now_ok.get(e.module, ())) >= window:   # this module's choice is made
-                continue
-            c = find_commitment(state, geo, e.id, now, memo)
-            if isinstance(c, Blocked):
-                state = note_waiting(state, e.id, c.reason, c.blockers)
-                continue
-            best.setdefault(e.module, (e, c))
-            (now_ok if c.start_now else later).setdefault(e.module, []).append((e, c))
-        if not best:
+        state, options = _committable(state, geo, now, memo, window)
+        if not options:
             break
-        picks = []
-        for mid, (e, c) in best.items():
-            if e.passed >= patience:
-                picks.append((e, c))
-            else:
-                # the cheapest that can run now, else the cheapest (the oldest on ties)
-                options = now_ok.get(mid) or later[mid]
-                picks.append(options[0] if window == 1 else min(options, key=lambda p: cost(state, geo, *p, queued, weight)))
+        queued = state.queued()
+        picks = [_pick(state, geo, opts, queued, window, patience, weight) for opts in options.values()]
         if choose is None:
             e, c = next((p for p in picks if p[1].start_now), picks[0])
         else:
             e, c = picks[choose(picks)]
-        oldest = best[e.module][0]
+        oldest = options[e.module][0][0]
         if oldest.id != e.id:
             state = passed_over(state, oldest.id)
         state = take(commit_move(state, e.id, c, now))
     return Step(state, tuple(events), tuple(commands))
+
+
+Choice = tuple[Entry, Commitment]
+
+
+def _committable(state: State, geo: Geometry, now: float, memo: dict | None,
+                 window: int) -> tuple[State, dict[str, list[Choice]]]:
+    """Each module's requests that can be committed now, oldest first, up to
+    its first ``window`` that can start now; what the others wait for is
+    noted on them."""
+    out: dict[str, list[Choice]] = {}
+    starting: dict[str, int] = {}
+    for e in state.queued():
+        if state.units[e.module].move is not None:
+            state = note_waiting(state, e.id, f"module {e.module} is busy", (e.module,))
+            continue
+        if e.id not in state.serviceable(e.module):
+            owner = state.units[e.module].owner
+            state = note_waiting(state, e.id, f"module {e.module} is owned by {owner}", (f"owner {owner}",))
+            continue
+        if starting.get(e.module, 0) >= window:   # this module's choice is made
+            continue
+        c = find_commitment(state, geo, e.id, now, memo)
+        if isinstance(c, Blocked):
+            state = note_waiting(state, e.id, c.reason, c.blockers)
+            continue
+        out.setdefault(e.module, []).append((e, c))
+        if c.start_now:
+            starting[e.module] = starting.get(e.module, 0) + 1
+    return state, out
+
+
+def _pick(state: State, geo: Geometry, options: list[Choice], queued: list[Entry], window: int,
+          patience: int, weight: float) -> Choice:
+    """A module's choice among its committable requests (oldest first): the
+    oldest once passed over ``patience`` times; else the cheapest that can
+    start now, else the cheapest (the oldest on ties; window 1: the oldest)."""
+    if options[0][0].passed >= patience:
+        return options[0]
+    pool = [p for p in options if p[1].start_now] or options
+    if window == 1:
+        return pool[0]
+    return min(pool, key=lambda p: cost(state, geo, *p, queued, weight))

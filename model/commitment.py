@@ -84,8 +84,9 @@ def _find(state: State, geo: Geometry, rid: str, now: float) -> Commitment | Blo
     if earlier:
         # Not remembered as a time-independent refusal: the earlier request's
         # completion need not change anything the memo's fingerprint sees.
-        return Blocked(f"waits for {e.process}'s earlier ownership request {', '.join(earlier)} "
-                       f"for module {e.module} to take effect", earlier)
+        why = (f"{e.process}'s earlier ownership request {', '.join(earlier)} for module {e.module} "
+               "has not taken effect yet")
+        return Blocked(f"immediate move cannot start now: {why}" if e.has(Attribute.IMMEDIATE) else why, earlier)
     straight = e.has(Attribute.STRAIGHT_LINE)
     # Step 2's world is step 1's with less in it (a module sweeping its path
     # also covers its destination), so when step 2 finds nothing neither can

@@ -54,18 +54,22 @@ def find_commitment(state: State, geo: Geometry, rid: str, now: float,
     and which have planned moves, never on time, so the same question in
     the same such world gets the same answer without a new search.
     """
-    key = None
+    key = refusals = None
     if memo is not None:
+        refusals = memo.setdefault(_REFUSALS, {})
         key = (rid, _fingerprint(state))
-        hit = memo.get(key)
+        hit = refusals.get(key)
         if hit is not None:
             return hit
     result = _find(state, geo, rid, now)
-    if key is not None and isinstance(result, Blocked) and result.static:
-        if len(memo) > 4096:
-            memo.clear()
-        memo[key] = result
+    if refusals is not None and isinstance(result, Blocked) and result.static:
+        if len(refusals) > 4096:
+            refusals.clear()
+        refusals[key] = result
     return result
+
+
+_REFUSALS = "find_commitment refusals"   # their part of the caller's memo
 
 
 def _fingerprint(state: State) -> tuple:

@@ -58,12 +58,49 @@ def contention(geo: Geometry, entry: Entry, queued: list[Entry]) -> int:
     return sum(1 for q in queued if q.module != entry.module and geo.clash(entry.module, entry.to, q.module, q.to))
 
 
-def cost(state: State, geo: Geometry, entry: Entry, commitment: Commitment, queued: list[Entry],
-         weight: float = CONTENTION_WEIGHT) -> float:
+class Clashes:
+    """contention() for many requests of one queue, kept across cycles.
+
+    Which requests' destinations clash depends on nothing but the
+    destinations, so each request is compared with the others once, when it
+    is first seen, not at every cycle (a pure function's cache, like the
+    geometry's memo). ``count`` equals :func:`contention`."""
+
+    def __init__(self) -> None:
+        self.pairs: dict[str, set[str]] = {}
+        self.known: dict[str, Entry] = {}
+
+    def update(self, geo: Geometry, queued: list[Entry]) -> set[str]:
+        """Index the requests of ``queued`` not seen yet; forget those that
+        left the queue. The ids queued now."""
+        ids = {e.id for e in queued}
+        for rid in [r for r in self.known if r not in ids]:
+            del self.known[rid]
+            for other in self.pairs.pop(rid):
+                self.pairs.get(other, set()).discard(rid)
+        for e in queued:
+            if e.id in self.known:
+                continue
+            mine = self.pairs[e.id] = set()
+            for q in self.known.values():
+                if q.module != e.module and geo.clash(e.module, e.to, q.module, q.to):
+                    mine.add(q.id)
+                    self.pairs[q.id].add(e.id)
+            self.known[e.id] = e
+        return ids
+
+    def count(self, entry: Entry, ids: set[str]) -> int:
+        return sum(1 for r in self.pairs.get(entry.id, ()) if r in ids)
+
+
+_CLASHES = "policy clashes"   # the policy's part of the caller's memo
+
+
+def cost(state: State, commitment: Commitment, clashes: int, weight: float = CONTENTION_WEIGHT) -> float:
     """What the policy minimises within a module: the move's time, less
-    ``weight`` per clashing request of another module."""
-    t = path_time(state.profile, commitment.chain[-1][1])
-    return t - weight * contention(geo, entry, queued) if weight else t
+    ``weight`` per clashing request of another module (``clashes``, from
+    :func:`contention`)."""
+    return path_time(state.profile, commitment.chain[-1][1]) - weight * clashes
 
 
 def startable(state: State, geo: Geometry, vid: str, now: float) -> bool:
@@ -140,8 +177,10 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         state, options = _committable(state, geo, now, memo, window)
         if not options:
             break
-        queued = state.queued()
-        picks = [_pick(state, geo, opts, queued, window, patience, weight) for opts in options.values()]
+        clashes = memo.setdefault(_CLASHES, Clashes()) if memo is not None else Clashes()
+        ids = clashes.update(geo, state.queued()) if weight else set()
+        picks = [_pick(state, opts, lambda e: clashes.count(e, ids), window, patience, weight)
+                 for opts in options.values()]
         if choose is None:
             e, c = next((p for p in picks if p[1].start_now), picks[0])
         else:
@@ -183,7 +222,7 @@ def _committable(state: State, geo: Geometry, now: float, memo: dict | None,
     return state, out
 
 
-def _pick(state: State, geo: Geometry, options: list[Choice], queued: list[Entry], window: int,
+def _pick(state: State, options: list[Choice], clashes: Callable[[Entry], int], window: int,
           patience: int, weight: float) -> Choice:
     """A module's choice among its committable requests (oldest first): the
     oldest once passed over ``patience`` times; else the cheapest that can
@@ -193,4 +232,4 @@ def _pick(state: State, geo: Geometry, options: list[Choice], queued: list[Entry
     pool = [p for p in options if p[1].start_now] or options
     if window == 1:
         return pool[0]
-    return min(pool, key=lambda p: cost(state, geo, *p, queued, weight))
+    return min(pool, key=lambda p: cost(state, p[1], clashes(p[0]) if weight else 0, weight))

@@ -17,7 +17,7 @@ from tests.geometry_oracle import shadow_poly
 from tests.strategies import modules, workspaces
 from tether.model.kinematics import Profile
 from tether.model.planning import ContourGeometry
-from tether.model.policy import contention
+from tether.model.policy import Clashes, contention
 from tether.model.scenario import load_scenario
 from tether.model.scheduler import Entry, Status
 from tether.runtime.schedule import simulate
@@ -294,6 +294,29 @@ def test_contention_agrees_with_shapely(data):
         expected = sum(1 for q in queued if q.module != e.module
                        and mine.intersection(shadow_poly(mods[q.module], ws, q.to)).area > 0)
         assert contention(geo, e, queued) == expected
+
+
+@settings(max_examples=100, deadline=None)
+@given(st.data())
+def test_the_kept_clash_index_counts_as_contention_does(data):
+    # The policy keeps which destinations clash across cycles, as requests
+    # join and leave the queue; its counts must stay those of contention().
+    ws = data.draw(workspaces(max_side=800))
+    mods = {f"m{k}": replace(data.draw(modules(ws, f"m{k}")), tool=(0.0, 0.0)) for k in range(3)}
+    geo = ContourGeometry(ws, mods, Profile(((2000.0, 400.0),)))
+    def place(m):
+        w, h = m.size
+        return (data.draw(st.floats(w / 2, ws.width - w / 2)), data.draw(st.floats(h / 2, ws.height - h / 2)))
+    pool = [Entry(f"r{k}", k, "p", mid, place(mods[mid]), frozenset(), (), Status.QUEUED)
+            for k, mid in enumerate(data.draw(st.lists(st.sampled_from(sorted(mods)), min_size=1, max_size=10)))]
+    index = Clashes()
+    lo = 0
+    for _ in range(data.draw(st.integers(1, 5))):   # the queue: a sliding, growing window of the pool
+        lo = data.draw(st.integers(lo, len(pool) - 1))
+        hi = data.draw(st.integers(lo + 1, len(pool)))
+        queued = pool[lo:hi]
+        ids = index.update(geo, queued)
+        assert [index.count(e, ids) for e in queued] == [contention(geo, e, queued) for e in queued]
 
 
 def test_a_release_waits_for_the_acquire_it_follows():

@@ -198,25 +198,14 @@ def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle],
     obstacle's contribution by (obstacle, placement), which depends on
     nothing else, so views of worlds that differ in a few modules share
     the work for the rest."""
-    frame = Frame.of(module.cable, workspace)
-    w, h = frame.size_to_virtual(module.size)
-    cl = workspace.clearance
-    hw, hh = w / 2.0 + cl, h / 2.0 + cl
-    xmin, xmax = w / 2.0, frame.width - w / 2.0
-    ymin, ymax = h / 2.0, frame.height - h / 2.0
+    frame, hw, hh, xmin, xmax, ymin, ymax = _setting(workspace, module)
     notches: list[tuple[float, float, float, str]] = []
     sloped: list[Contour] = []
     parts: list[tuple[str, tuple[tuple[Piece, ...], ...]]] = []
     for ob in obstacles:
-        m = ob.module
-        if m.id == module.id:
+        if ob.module.id == module.id:
             continue
-        key = (m.id, ob.placement)
-        got = memo.get(key) if memo is not None else None
-        if got is None:
-            got = _contribution(frame, workspace, m, ob.placement, hw, hh, ymax)
-            if memo is not None:
-                memo[key] = got
+        got = _part(frame, workspace, ob, hw, hh, ymax, memo)
         notches.extend(got[0])
         sloped.extend(got[1])
         parts.append(got[2])
@@ -224,6 +213,50 @@ def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle],
     if sloped:
         contour = merge(contour, envelope(sloped))
     return View(workspace, module, frame, hw, hh, xmin, xmax, ymin, ymax, contour, tuple(parts))
+
+
+def path_clear(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle], points: Sequence[Point],
+               memo: dict | None = None) -> bool:
+    """``view(workspace, module, obstacles, memo).path_free(points)``, without
+    building the contour: the path is free iff every point is reachable and
+    no obstacle is hit, each tested on its own (as :meth:`View.hits` does;
+    a test checks the two agree). O(n) in the obstacles, and it stops at the
+    first one hit: the question a move's start asks at every control cycle,
+    of a world that changes as modules move."""
+    frame, hw, hh, xmin, xmax, ymin, ymax = _setting(workspace, module)
+    tx, ty = module.tool
+    cs = [frame.to_virtual((p[0] - tx, p[1] - ty)) for p in points]
+    if not all(xmin - EPS <= x <= xmax + EPS and ymin - EPS <= y <= ymax + EPS for x, y in cs):
+        return False
+    segments = list(zip(cs, cs[1:])) if len(cs) > 1 else [(cs[0], cs[0])]
+    for ob in obstacles:
+        if ob.module.id == module.id:
+            continue
+        runs = _part(frame, workspace, ob, hw, hh, ymax, memo)[2][1]
+        if any(_above_run(seg, run) for seg in segments for run in runs):
+            return False
+    return True
+
+
+def _setting(workspace: Workspace, module: Module) -> tuple[Frame, float, float, float, float, float, float]:
+    """The planning module's frame, collision half extents (clearance
+    included) and reachable centre box."""
+    frame = Frame.of(module.cable, workspace)
+    w, h = frame.size_to_virtual(module.size)
+    cl = workspace.clearance
+    return (frame, w / 2.0 + cl, h / 2.0 + cl, w / 2.0, frame.width - w / 2.0, h / 2.0, frame.height - h / 2.0)
+
+
+def _part(frame: Frame, workspace: Workspace, ob: Obstacle, hw: float, hh: float, ymax: float,
+          memo: dict | None) -> tuple[tuple, tuple, tuple]:
+    """One obstacle's contribution, from the memo when it is there."""
+    key = (ob.module.id, ob.placement)
+    got = memo.get(key) if memo is not None else None
+    if got is None:
+        got = _contribution(frame, workspace, ob.module, ob.placement, hw, hh, ymax)
+        if memo is not None:
+            memo[key] = got
+    return got
 
 
 def _contribution(frame: Frame, workspace: Workspace, m: Module, pl: Placement, hw: float, hh: float,

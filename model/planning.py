@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from typing import Protocol
 
 from tether.model.contour import EPS, merge
-from tether.model.geometry import Obstacle, Placement, Sweep, View, view
+from tether.model.geometry import Obstacle, Placement, Sweep, View, path_clear, view
 from tether.model.kinematics import Profile
 from tether.model.planner import Plan, plan
 from tether.model.world import Module, Point, Rect, Workspace
@@ -88,10 +88,14 @@ class ContourGeometry:
         mods = self.modules
         obstacles = [Obstacle(mods[mid], pl) for mid, pl in placements.items() if mid != module]
         obstacles.extend(Obstacle(mods[mid], sw) for mid, sw in extra if mid != module)
+        return view(self.workspace, mods[module], obstacles, self._parts_of(module))
+
+    def _parts_of(self, module: str) -> dict:
+        """view()'s memo of the obstacles' contributions for one planning module."""
         parts = self._parts.setdefault(module, {})
         if len(parts) >= 4 * _MEMO_SIZE:
             parts.clear()
-        return view(self.workspace, mods[module], obstacles, parts)
+        return parts
 
     def inside(self, module: str, at: Point) -> bool:
         return self.modules[module].fits(self.workspace, at)
@@ -101,7 +105,15 @@ class ContourGeometry:
         return plan(self._view(module, placements), start, goal, self.profile, straight_line=straight_line)
 
     def path_free(self, module: str, path: Sequence[Point], placements: Placements) -> bool:
-        return self._view(module, placements).path_free(path)
+        # A view of this world already built answers at once; otherwise the
+        # obstacles are asked one by one, and no view is built for a world
+        # (moves in progress, their paths shrinking) that will not recur.
+        found = self._memo.get((module, frozenset(placements.items()), ()))
+        if found is not None:
+            return found.path_free(path)
+        mods = self.modules
+        return path_clear(self.workspace, mods[module], [Obstacle(mods[mid], pl) for mid, pl in placements.items()],
+                          path, self._parts_of(module))
 
     def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
         return self._view(module, placements).hits(path)

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from tests.geometry_oracle import obstacle_region, overlap_area, shadow_poly, swept_region
 from tests.strategies import edges
 from tether.model.contour import Contour, envelope, envelope_incremental, flat_envelope, from_pieces, merge
-from tether.model.geometry import Obstacle, Stand, Sweep, view
+from tether.model.geometry import Obstacle, Stand, Sweep, path_clear, view
 from tether.model.world import Edge, Module, Workspace
 
 # Small integer worlds: touching happens often by chance, which is the point.
@@ -107,6 +107,24 @@ def test_hits_names_exactly_the_obstacles_touched(sc, data):
             assert ob.module.id in hit
         elif area == 0.0:
             assert ob.module.id not in hit
+
+
+@settings(max_examples=400, deadline=None)
+@given(scene(), st.data())
+def test_path_clear_answers_as_the_view_does(sc, data):
+    # The start check's shortcut (no contour built) against the view's
+    # contour, on rectilinear paths of up to three segments; touching
+    # happens often in these small integer worlds.
+    ws, p, obstacles = sc
+    v = view(ws, p, obstacles)
+    for _ in range(4):
+        pts = [data.draw(placed_point(p, ws))]
+        for _ in range(data.draw(st.integers(0, 3))):
+            q = data.draw(placed_point(p, ws))
+            if data.draw(st.integers(0, 5)) == 0:   # now and then a point the footprint cannot reach
+                q = (q[0] + data.draw(st.sampled_from([-1, 1])) * ws.width, q[1])
+            pts.append((q[0], pts[-1][1]) if data.draw(st.booleans()) else (pts[-1][0], q[1]))
+        assert path_clear(ws, p, obstacles, pts) == v.path_free(pts), pts
 
 
 @settings(max_examples=300, deadline=None)

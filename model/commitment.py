@@ -32,7 +32,7 @@ from tether.model.attributes import Attribute
 from tether.model.geometry import Placement, Stand, Sweep
 from tether.model.planner import PlanStatus
 from tether.model.planning import Geometry
-from tether.model.scheduler import Commitment, Entry, Perspective, State, earlier_ownership, ownership, placements
+from tether.model.scheduler import Commitment, Entry, Perspective, State, earlier_ownership, placements
 from tether.model.world import Point
 
 
@@ -84,7 +84,7 @@ def _find(state: State, geo: Geometry, rid: str, now: float) -> Commitment | Blo
         return Blocked(f"module {e.module} is busy with move {u.move}", (e.module,))
     if u.owner is not None and u.owner != e.process:
         return Blocked(f"module {e.module} is owned by {u.owner}", (f"owner {u.owner}",))
-    earlier = earlier_ownership(state, e) if ownership(e) else ()
+    earlier = earlier_ownership(state, e)
     if earlier:
         # Not remembered as a time-independent refusal: the earlier request's
         # completion need not change anything the memo's fingerprint sees.

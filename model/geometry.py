@@ -79,7 +79,7 @@ class View:
 
     def reachable(self, c: Point) -> bool:
         """The footprint at virtual centre c lies inside the workspace."""
-        return (self.xmin - EPS <= c[0] <= self.xmax + EPS) and (self.ymin - EPS <= c[1] <= self.ymax + EPS)
+        return _inside(c, self.xmin, self.xmax, self.ymin, self.ymax)
 
     # --- queries in world coordinates ---------------------------------------
 
@@ -99,10 +99,8 @@ class View:
         its pieces somewhere: each piece is tested alone, at the ends of the
         interval it shares with each segment (both are linear there).
         """
-        cs = [self.centre(p) for p in points]
-        segments = list(zip(cs, cs[1:])) if len(cs) > 1 else [(cs[0], cs[0])]
-        return tuple(mid for mid, parts in self.parts
-                     if any(_above_run(seg, part) for seg in segments for part in parts))
+        segments = _segments([self.centre(p) for p in points])
+        return tuple(mid for mid, runs in self.parts if _hit(segments, runs))
 
     def splitters(self, x0: float, x1: float) -> tuple[str, ...]:
         """Obstacles whose contour dips below the lowest reachable centre between x0 and x1 (virtual).
@@ -226,16 +224,25 @@ def path_clear(workspace: Workspace, module: Module, obstacles: Iterable[Obstacl
     frame, hw, hh, xmin, xmax, ymin, ymax = _setting(workspace, module)
     tx, ty = module.tool
     cs = [frame.to_virtual((p[0] - tx, p[1] - ty)) for p in points]
-    if not all(xmin - EPS <= x <= xmax + EPS and ymin - EPS <= y <= ymax + EPS for x, y in cs):
+    if not all(_inside(c, xmin, xmax, ymin, ymax) for c in cs):
         return False
-    segments = list(zip(cs, cs[1:])) if len(cs) > 1 else [(cs[0], cs[0])]
-    for ob in obstacles:
-        if ob.module.id == module.id:
-            continue
-        runs = _part(frame, workspace, ob, hw, hh, ymax, memo)[2][1]
-        if any(_above_run(seg, run) for seg in segments for run in runs):
-            return False
-    return True
+    segments = _segments(cs)
+    return not any(_hit(segments, _part(frame, workspace, ob, hw, hh, ymax, memo)[2][1])
+                   for ob in obstacles if ob.module.id != module.id)
+
+
+def _inside(c: Point, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:
+    return (xmin - EPS <= c[0] <= xmax + EPS) and (ymin - EPS <= c[1] <= ymax + EPS)
+
+
+def _segments(cs: Sequence[Point]) -> list[tuple[Point, Point]]:
+    """A path's segments (a path of one point: a segment of no length)."""
+    return list(zip(cs, cs[1:])) if len(cs) > 1 else [(cs[0], cs[0])]
+
+
+def _hit(segments: Sequence[tuple[Point, Point]], runs: tuple[tuple[Piece, ...], ...]) -> bool:
+    """One obstacle's runs are hit by some segment."""
+    return any(_above_run(seg, run) for seg in segments for run in runs)
 
 
 def _setting(workspace: Workspace, module: Module) -> tuple[Frame, float, float, float, float, float, float]:

@@ -133,15 +133,10 @@ class Grid:
     def displacement_destination(self, o: str, frm: Cell, at: Mapping[str, Cell], fixed: set[str],
                                  reserved: set[Cell]) -> Cell:
         """spec: DisplacementDestination"""
-        fixed_blocked: set[Cell] = set()
-        for n in fixed:
-            if n != o:
-                fixed_blocked |= self.shadow(n, at[n])
-        for among in (set(at), fixed):
-            taken = set(reserved)
-            for n in among:
-                if n != o:
-                    taken |= self.shadow(n, at[n])
+        def blocked(among) -> set[Cell]:
+            return set().union(*(self.shadow(n, at[n]) for n in among if n != o))
+        fixed_blocked = blocked(fixed)
+        for taken in (reserved | blocked(at), reserved | fixed_blocked):
             ok = [c for c in self.cells()
                   if not (self.shadow(o, c) & taken) and self.plan_path(o, frm, c, fixed_blocked, False)]
             if ok:

@@ -74,7 +74,7 @@ class ContourGeometry:
     _shadows: dict = field(default_factory=dict, repr=False, compare=False)  # (module, place) -> shadow
 
     def _view(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> View:
-        key = (module, frozenset(placements.items()), tuple(extra))
+        key = _key(module, placements, extra)
         memo = self._memo
         found = memo.pop(key, None)
         if found is None:
@@ -108,7 +108,7 @@ class ContourGeometry:
         # A view of this world already built answers at once; otherwise the
         # obstacles are asked one by one, and no view is built for a world
         # (moves in progress, their paths shrinking) that will not recur.
-        found = self._memo.get((module, frozenset(placements.items()), ()))
+        found = self._memo.get(_key(module, placements))
         if found is not None:
             return found.path_free(path)
         mods = self.modules
@@ -168,3 +168,8 @@ class ContourGeometry:
                 candidates.append((cost, (bx, h)))
         candidates.sort()
         return [v.point_of_interest(p) for _, p in candidates]
+
+
+def _key(module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> tuple:
+    """The view memo's key: the planning module and its world."""
+    return (module, frozenset(placements.items()), tuple(extra))

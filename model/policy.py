@@ -55,7 +55,12 @@ class Action:
 def contention(geo: Geometry, entry: Entry, queued: list[Entry]) -> int:
     """How many of the other modules' ``queued`` requests head for a place
     that clashes with ``entry``'s destination."""
-    return sum(1 for q in queued if q.module != entry.module and geo.clash(entry.module, entry.to, q.module, q.to))
+    return sum(1 for q in queued if _rivals(geo, entry, q))
+
+
+def _rivals(geo: Geometry, e: Entry, q: Entry) -> bool:
+    """Requests of two modules whose destinations clash."""
+    return q.module != e.module and geo.clash(e.module, e.to, q.module, q.to)
 
 
 class Clashes:
@@ -83,7 +88,7 @@ class Clashes:
                 continue
             mine = self.pairs[e.id] = set()
             for q in self.known.values():
-                if q.module != e.module and geo.clash(e.module, e.to, q.module, q.to):
+                if _rivals(geo, e, q):
                     mine.add(q.id)
                     self.pairs[q.id].add(e.id)
             self.known[e.id] = e
@@ -157,6 +162,7 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
     and ``weight`` (for experiments): PATIENCE and CONTENTION_WEIGHT."""
     events: list[Event] = []
     commands: list[Execute] = []
+    clashes = memo.setdefault(_CLASHES, Clashes()) if memo is not None else Clashes()
 
     def take(step: Step) -> State:
         assert step.enabled, step.why
@@ -174,11 +180,10 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         if first is not None:
             state = take(start_move(state, first, True, now))
             continue
-        state, options = _committable(state, geo, now, memo, window)
+        state, queued, options = _committable(state, geo, now, memo, window)
         if not options:
             break
-        clashes = memo.setdefault(_CLASHES, Clashes()) if memo is not None else Clashes()
-        ids = clashes.update(geo, state.queued()) if weight else set()
+        ids = clashes.update(geo, queued) if weight else set()
         picks = [_pick(state, opts, lambda e: clashes.count(e, ids), window, patience, weight)
                  for opts in options.values()]
         if choose is None:
@@ -196,13 +201,14 @@ Choice = tuple[Entry, Commitment]
 
 
 def _committable(state: State, geo: Geometry, now: float, memo: dict | None,
-                 window: int) -> tuple[State, dict[str, list[Choice]]]:
-    """Each module's requests that can be committed now, oldest first, up to
-    its first ``window`` that can start now; what the others wait for is
-    noted on them."""
+                 window: int) -> tuple[State, list[Entry], dict[str, list[Choice]]]:
+    """The queued requests and, per module, those that can be committed now,
+    oldest first, up to its first ``window`` that can start now; what the
+    others wait for is noted on them."""
     out: dict[str, list[Choice]] = {}
     starting: dict[str, int] = {}
-    for e in state.queued():
+    queued = state.queued()
+    for e in queued:
         if state.units[e.module].move is not None:
             state = note_waiting(state, e.id, f"module {e.module} is busy", (e.module,))
             continue
@@ -219,7 +225,7 @@ def _committable(state: State, geo: Geometry, now: float, memo: dict | None,
         out.setdefault(e.module, []).append((e, c))
         if c.start_now:
             starting[e.module] = starting.get(e.module, 0) + 1
-    return state, out
+    return state, queued, out
 
 
 def _pick(state: State, options: list[Choice], clashes: Callable[[Entry], int], window: int,
@@ -232,4 +238,4 @@ def _pick(state: State, options: list[Choice], clashes: Callable[[Entry], int], 
     pool = [p for p in options if p[1].start_now] or options
     if window == 1:
         return pool[0]
-    return min(pool, key=lambda p: cost(state, p[1], clashes(p[0]) if weight else 0, weight))
+    return min(pool, key=lambda p: cost(state, p[1], clashes(p[0]), weight))

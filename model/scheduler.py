@@ -233,17 +233,27 @@ def illegal(state: State, entry: Entry, inside) -> str | None:
     return None
 
 
+def ownership_order(state: State, module: str) -> tuple[Entry, ...]:
+    """The queued and planned acquire and release requests for the module,
+    in the order they were sent (pending, immediate ones are never in it).
+    spec: ownershipOrder"""
+    return tuple(sorted((e for e in state.requests.values()
+                         if e.module == module and ownership(e)
+                         and e.status in (Status.QUEUED, Status.COMMITTED, Status.MOVING)),
+                        key=lambda e: e.seq))
+
+
 def earlier_ownership(state: State, entry: Entry) -> tuple[str, ...]:
-    """The acquire and release requests of the entry's process for its module
-    sent before it and not yet done. A process's ownership requests take
-    effect in the order it sent them: served before the acquire it follows,
-    a release would change nothing and the acquire would then leave the
-    module owned for good (§3.2). Pending (immediate) requests are never
-    in that order.
-    spec: EarlierOwnership"""
-    return tuple(e.id for e in sorted(state.requests.values(), key=lambda e: e.seq)
-                 if e.seq < entry.seq and e.process == entry.process and e.module == entry.module
-                 and ownership(e) and e.status in (Status.QUEUED, Status.COMMITTED, Status.MOVING))
+    """For an acquire or release request, those of its process for its
+    module sent before it and not yet done; () for any other request. A
+    process's ownership requests take effect in the order it sent them:
+    served before the acquire it follows, a release would change nothing
+    and the acquire would then leave the module owned for good (§3.2).
+    spec: the guard Ownership(r) => EarlierOwnership(r) = {}"""
+    if not ownership(entry):
+        return ()
+    return tuple(e.id for e in ownership_order(state, entry.module)
+                 if e.seq < entry.seq and e.process == entry.process)
 
 
 def ownership(e: Entry) -> bool:
@@ -335,7 +345,7 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> S
         return disabled(state, f"module {e.module} is owned by {root.owner}")
     if not immediate and rid not in state.serviceable(e.module):
         return disabled(state, f"request {rid} is not serviceable")
-    earlier = earlier_ownership(state, e) if ownership(e) else ()
+    earlier = earlier_ownership(state, e)
     if earlier:
         return disabled(state, f"{rid} must wait for {', '.join(earlier)}: "
                                "ownership requests take effect in the order sent")

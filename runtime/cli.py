@@ -22,7 +22,6 @@ from tether.runtime.schedule import schedule_answer
 from tether.runtime.validate import validate_answer
 
 
-
 def _documents(text: str) -> Iterator[tuple[int, str]] | None:
     """JSON lines -> (line number, line); None when the text is one document."""
     lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip()]

@@ -31,7 +31,8 @@ from tether.model.attributes import Attribute, parse_attributes
 from tether.model.grid import Grid, GridGeometry
 from tether.model.kinematics import Profile
 from tether.model.policy import apply, enabled_actions
-from tether.model.scheduler import (Entry, Move, State, Status, Unit, complete_move, leave_process, ownership, submit_request)
+from tether.model.scheduler import (Entry, Move, State, Status, Unit, complete_move, leave_process, ownership_order,
+                                    submit_request)
 from tether.model.world import Request
 from tether.model.errors import TetherError
 from tether.runtime import tlc
@@ -323,10 +324,7 @@ def abstract(state: State, setting: Setting) -> tuple:
         ("precIndex", state.precedence),
         ("notified", frozenset(notified)),
         ("requestAge", tuple((rid, 0) for rid in sorted(setting.requests))),
-        ("ownershipOrder", tuple(tuple(e.id for e in sorted(state.requests.values(), key=lambda e: e.seq)
-                                       if e.module == m and ownership(e)
-                                       and e.status in (Status.QUEUED, Status.COMMITTED, Status.MOVING))
-                                 for m in mods)),
+        ("ownershipOrder", tuple(tuple(e.id for e in ownership_order(state, m)) for m in mods)),
         ("processLeft", frozenset(state.left)),
     )
 

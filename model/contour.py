@@ -37,10 +37,7 @@ from bisect import bisect_left, bisect_right
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
-# Overlaps thinner than this (mm) count as touching. Keeps floating-point
-# crossings of sloped pieces from inventing collisions between modules that
-# only touch; far below any real clearance.
-EPS = 1e-7
+from tether.model.tolerance import LENGTH  # overlaps this thin count as touching (the one rule)
 
 Piece = tuple[float, float, float, float]  # (x0, x1, y at x0+, y at x1-) on the open interval
 
@@ -132,28 +129,28 @@ class Contour:
         """True when the straight motion of the centre from p to q stays under f."""
         (px, py), (qx, qy) = p, q
         if px == qx:
-            return max(py, qy) <= self.value_at(px) + EPS
+            return max(py, qy) <= self.value_at(px) + LENGTH
         if px > qx:
             (px, py), (qx, qy) = (qx, qy), (px, py)
         slope = (qy - py) / (qx - px)
         xs, pv = self.xs, self.pv
-        if py > self.value_at(px) + EPS or qy > self.value_at(qx) + EPS:
+        if py > self.value_at(px) + LENGTH or qy > self.value_at(qx) + LENGTH:
             return False
         i0 = bisect_right(xs, px)
         i1 = bisect_left(xs, qx)
         for j in range(i0, i1):
-            if py + slope * (xs[j] - px) > pv[j] + EPS:
+            if py + slope * (xs[j] - px) > pv[j] + LENGTH:
                 return False
         for k in range(max(i0 - 1, 0), min(i1, len(self.yl))):
             u, v = max(xs[k], px), min(xs[k + 1], qx)
-            if u < v and (py + slope * (u - px) > self._on_piece(k, u) + EPS
-                          or py + slope * (v - px) > self._on_piece(k, v) + EPS):
+            if u < v and (py + slope * (u - px) > self._on_piece(k, u) + LENGTH
+                          or py + slope * (v - px) > self._on_piece(k, v) + LENGTH):
                 return False
         return True
 
     def path_free(self, points: Sequence[tuple[float, float]]) -> bool:
         if len(points) == 1:
-            return points[0][1] <= self.value_at(points[0][0]) + EPS
+            return points[0][1] <= self.value_at(points[0][0]) + LENGTH
         return all(self.segment_free(points[i], points[i + 1]) for i in range(len(points) - 1))
 
 

@@ -64,6 +64,20 @@ class Frame:
         u, v = q[0] - self.tu, q[1] - self.tv
         return (self.a * u + self.c * v, self.b * u + self.d * v)
 
+    def world_axis(self, k: int) -> int:
+        """Which world axis (0: x, 1: y) virtual axis k (0: u, 1: v) runs along."""
+        return k if self.b == 0 else 1 - k
+
+    def coordinate_to_world(self, k: int, value: float) -> float:
+        """Virtual coordinate k -> the world coordinate along world_axis(k):
+        one axis of to_world, for a value whose other coordinate is known in
+        the world already (a via point sharing it with a path's start or goal)."""
+        if self.b == 0:
+            coef, shift = (self.a, self.tu) if k == 0 else (self.d, self.tv)
+        else:
+            coef, shift = (self.b, self.tu) if k == 0 else (self.c, self.tv)
+        return coef * (value - shift)
+
     def vector_to_virtual(self, p: Point) -> Point:
         """A displacement (no translation), e.g. a tool offset or a size."""
         x, y = p

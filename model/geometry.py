@@ -18,9 +18,10 @@ from __future__ import annotations
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
-from tether.model.contour import (EPS, Contour, Piece, envelope, flat_envelope, from_pieces,
+from tether.model.contour import (Contour, Piece, envelope, flat_envelope, from_pieces,
                                   merge, notch, sweep_pieces)
 from tether.model.frames import Frame
+from tether.model.tolerance import LENGTH
 from tether.model.world import Edge, Module, Point, Workspace
 
 Box = tuple[float, float, float, float]
@@ -77,6 +78,22 @@ class View:
         x, y = self.frame.to_world(c)
         return (x + self.module.tool[0], y + self.module.tool[1])
 
+    def via(self, u: float | Point, v: float | Point) -> Point:
+        """The world point of interest whose virtual centre is (u, v).
+
+        Either coordinate may be given as a world point of interest that has
+        it (a path's start or goal): that point's world coordinate is then
+        copied, not mapped there and back, so a path's ends are exactly the
+        start and the goal and its segments exactly axis-parallel where they
+        should be. A number is a virtual coordinate, mapped back once."""
+        fr, tool = self.frame, self.module.tool
+        out = [0.0, 0.0]
+        for k, given in ((0, u), (1, v)):
+            axis = fr.world_axis(k)
+            out[axis] = (given[axis] if isinstance(given, tuple)
+                         else fr.coordinate_to_world(k, given) + tool[axis])
+        return (out[0], out[1])
+
     def reachable(self, c: Point) -> bool:
         """The footprint at virtual centre c lies inside the workspace."""
         return _inside(c, self.xmin, self.xmax, self.ymin, self.ymax)
@@ -85,7 +102,7 @@ class View:
 
     def point_free(self, p: Point) -> bool:
         c = self.centre(p)
-        return self.reachable(c) and c[1] <= self.contour.value_at(_clamp(c[0], self)) + EPS
+        return self.reachable(c) and c[1] <= self.contour.value_at(_clamp(c[0], self)) + LENGTH
 
     def path_free(self, points: Sequence[Point]) -> bool:
         cs = [self.centre(p) for p in points]
@@ -110,7 +127,7 @@ class View:
         the piece being linear).
         """
         lo, hi = min(x0, x1), max(x0, x1)
-        floor = self.ymin - EPS
+        floor = self.ymin - LENGTH
         out = []
         for mid, parts in self.parts:
             for run in parts:
@@ -141,7 +158,7 @@ def _above_run(seg: tuple[Point, Point], run: tuple[Piece, ...]) -> bool:
             return False
         for a, b, y0, y1 in run:
             if a <= px <= b:
-                return max(py, qy) > y0 + (y1 - y0) * (px - a) / (b - a) + EPS
+                return max(py, qy) > y0 + (y1 - y0) * (px - a) / (b - a) + LENGTH
         return False
     return any(_above(seg, piece) for piece in run)
 
@@ -157,7 +174,7 @@ def _above(seg: tuple[Point, Point], piece: Piece) -> bool:
         return False
     slope = (qy - py) / (qx - px)
     for x in (u, v):
-        if py + slope * (x - px) > y0 + (y1 - y0) * (x - a) / (b - a) + EPS:
+        if py + slope * (x - px) > y0 + (y1 - y0) * (x - a) / (b - a) + LENGTH:
             return True
     return False
 
@@ -232,7 +249,7 @@ def path_clear(workspace: Workspace, module: Module, obstacles: Iterable[Obstacl
 
 
 def _inside(c: Point, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:
-    return (xmin - EPS <= c[0] <= xmax + EPS) and (ymin - EPS <= c[1] <= ymax + EPS)
+    return (xmin - LENGTH <= c[0] <= xmax + LENGTH) and (ymin - LENGTH <= c[1] <= ymax + LENGTH)
 
 
 def _segments(cs: Sequence[Point]) -> list[tuple[Point, Point]]:
@@ -271,6 +288,10 @@ def _contribution(frame: Frame, workspace: Workspace, m: Module, pl: Placement, 
     """One obstacle's part of a view: its flat notches, its sloped contours,
     and its pieces per segment (for hits)."""
     lo, hi = 0.0, frame.width
+    # Touching within the one tolerance is no collision (tolerance.py): along
+    # x the obstacle is narrowed by LENGTH on each side here; along y the
+    # queries allow LENGTH above the contour.
+    hw = hw - LENGTH
     if type(pl) is Stand:
         left, right, val = notch(virtual_box(frame, workspace, m, pl.at), hw, hh)
         return ((left, right, val, m.id),), (), (m.id, (((left, right, val, val),),))

@@ -26,7 +26,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import Enum
 
-from tether.model.contour import EPS
+from tether.model.tolerance import LENGTH
 from tether.model.geometry import View
 from tether.model.kinematics import Profile, path_time
 from tether.model.world import Point
@@ -65,46 +65,46 @@ class Plan:
 
 
 def plan(view: View, start: Point, goal: Point, profile: Profile, *, straight_line: bool = False) -> Plan:
-    """Plan the planning module's move from ``start`` to ``goal`` (world points of interest)."""
+    """Plan the planning module's move from ``start`` to ``goal`` (world points of interest).
+
+    The path found starts exactly at ``start`` and ends exactly at ``goal``;
+    its via points take each coordinate from the start or the goal when they
+    share it, and map back once the one they do not (a retraction height),
+    so no float round trip through the virtual frame shows in the answer."""
     c = view.contour
     s, g = view.centre(start), view.centre(goal)
     if not view.reachable(g):
         return Plan(PlanStatus.OUTSIDE, shape="none")
-    if g[1] > c.value_at(g[0]) + EPS:
+    if g[1] > c.value_at(_clamp(g[0], c)) + LENGTH:
         return Plan(PlanStatus.OCCUPIED, blockers=view.hits([goal]), shape="none")
-    if not view.reachable(s) or s[1] > c.value_at(s[0]) + EPS:
+    if not view.reachable(s) or s[1] > c.value_at(_clamp(s[0], c)) + LENGTH:
         return Plan(PlanStatus.START_BLOCKED, blockers=view.hits([start]), shape="none")
-    if s == g:
+    if start == goal:
         return Plan(PlanStatus.FOUND, (start,), 0.0, shape="straight")
     if c.segment_free(s, g):
-        return _found(view, [s, g], profile, "straight")
+        return _found([start, goal], profile, "straight")
     if straight_line:
         return Plan(PlanStatus.STRAIGHT_BLOCKED, blockers=view.hits([start, goal]), shape="none")
     floor = c.minimum(s[0], g[0])
-    if floor < view.ymin - EPS:
+    if floor < view.ymin - LENGTH:
         return Plan(PlanStatus.SPLIT, blockers=view.splitters(s[0], g[0]), shape="none")
     candidates = []
-    for via in ((g[0], s[1]), (s[0], g[1])):
+    # The two L-shapes: across then along the cable, along the cable then across.
+    for via, corner in (((g[0], s[1]), view.via(goal, start)), ((s[0], g[1]), view.via(start, goal))):
         if c.segment_free(s, via) and c.segment_free(via, g):
-            candidates.append(([s, via, g], "L"))
-    y = max(min(s[1], g[1], floor), view.ymin)
-    retract = _dedupe([s, (s[0], y), (g[0], y), g])
-    if len(retract) == 4:  # with fewer points it is one of the L-shapes above
-        candidates.append((retract, "retract"))
+            candidates.append(([start, corner, goal], "L"))
+    y = min(s[1], g[1], max(floor, view.ymin))
+    if y < s[1] and y < g[1] and s[0] != g[0]:  # otherwise it is one of the L-shapes above
+        candidates.append(([start, view.via(start, y), view.via(goal, y), goal], "retract"))
     if not candidates:  # cannot happen when the contour is consistent; say so plainly
         return Plan(PlanStatus.SPLIT, blockers=view.splitters(s[0], g[0]), shape="none")
-    best = min((_found(view, pts, profile, shape) for pts, shape in candidates), key=lambda p: p.time)
-    return best
+    return min((_found(pts, profile, shape) for pts, shape in candidates), key=lambda p: p.time)
 
 
-def _found(view: View, centres: list[Point], profile: Profile, shape: str) -> Plan:
-    path = tuple(view.point_of_interest(p) for p in centres)
-    return Plan(PlanStatus.FOUND, path, path_time(profile, path), shape=shape)
+def _clamp(x: float, c) -> float:
+    """A centre within LENGTH of the domain, onto it (the reachable box allows that much)."""
+    return min(max(x, c.lo), c.hi)
 
 
-def _dedupe(points: list[Point]) -> list[Point]:
-    out = [points[0]]
-    for p in points[1:]:
-        if p != out[-1]:
-            out.append(p)
-    return out
+def _found(path: list[Point], profile: Profile, shape: str) -> Plan:
+    return Plan(PlanStatus.FOUND, tuple(path), path_time(profile, path), shape=shape)

@@ -15,10 +15,11 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
-from tether.model.contour import EPS, merge
+from tether.model.contour import merge
 from tether.model.geometry import Obstacle, Placement, Sweep, View, path_clear, view
 from tether.model.kinematics import Profile
 from tether.model.planner import Plan, plan
+from tether.model.tolerance import LENGTH
 from tether.model.world import Module, Point, Rect, Workspace
 
 Placements = Mapping[str, Placement]
@@ -138,36 +139,50 @@ class ContourGeometry:
         # running minimum instead of one plan per candidate place.
         v = self._view(module, fixed)
         s = v.centre(at)
-        if not v.reachable(s) or s[1] > v.contour.value_at(s[0]) + EPS:
+        if not v.reachable(s) or s[1] > v.contour.value_at(s[0]) + LENGTH:
             return None
         low = v.contour.minimum_from(s[0])
-        floor = v.ymin - EPS
+        floor = v.ymin - LENGTH
         for world in (placements, fixed):
             for place in self._places(module, at, world, clear):
                 m = low(v.centre(place)[0])
-                if m >= floor or (m >= floor - 2 * EPS and self.plan(module, at, place, fixed).found):
+                if m >= floor or (m >= floor - 2 * LENGTH and self.plan(module, at, place, fixed).found):
                     return place
         return None
 
     def _places(self, module: str, at: Point, placements: Placements,
                 clear: Sequence[tuple[str, Sweep]]) -> list[Point]:
-        """Candidate resting places that clear ``placements`` and ``clear``, nearest first."""
+        """Candidate resting places that clear ``placements`` and ``clear``, nearest first.
+
+        Candidates lie beside the contour's breakpoints, where an obstacle's
+        notch begins or ends: LENGTH outside the breakpoint, since notches
+        are narrowed by LENGTH (tolerance.py), so that a parked module
+        touches its neighbour at overlap 0, not at the collision threshold.
+        A candidate's height is its contour value (touching from below) or
+        the module's own height when that is free; coordinates it shares
+        with ``at`` are copied from it (no round trip)."""
         # The world's view is the one the module's own plans use (memoised);
         # the few swept paths to clear come in by one linear merge.
         v = self._view(module, placements)
         c = merge(v.contour, self._view(module, {}, clear).contour) if clear else v.contour
         x, y = v.centre(at)
-        candidates: list[tuple[float, Point]] = []
-        xs = sorted({min(max(b, v.xmin), v.xmax) for b in c.xs} | {min(max(x, v.xmin), v.xmax), v.xmin, v.xmax})
-        for bx in xs:
-            top = min(y, c.value_at(bx))
-            if top >= v.ymin - EPS:
-                h = max(top, v.ymin)
-                # Retracting first: time to retract, then to move across.
-                cost = self.profile.segment_time(abs(y - h)) + self.profile.segment_time(abs(bx - x))
-                candidates.append((cost, (bx, h)))
+        lo, hi = v.xmin, v.xmax
+        xs = {min(max(b + side, lo), hi) for b in c.xs for side in (-LENGTH, LENGTH)} | {lo, hi}
+        xs.discard(x)
+        candidates: list[tuple[float, int, Point]] = []
+        for k, bx in enumerate(sorted(xs) + [x]):
+            own = k == len(xs)   # the module's own x: it only retracts
+            top = min(y, c.value_at(min(max(bx, c.lo), c.hi)))
+            if top < v.ymin - LENGTH:
+                continue
+            stays = top >= y      # free at its own height: no retraction
+            h = y if stays else max(top, v.ymin)
+            # Retracting first: time to retract, then to move across.
+            cost = self.profile.segment_time(abs(y - h)) + self.profile.segment_time(abs(bx - x))
+            place = v.via(at if own else bx, at if stays else h)
+            candidates.append((cost, k, place))
         candidates.sort()
-        return [v.point_of_interest(p) for _, p in candidates]
+        return [p for _, _, p in candidates]
 
 
 def _key(module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> tuple:

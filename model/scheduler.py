@@ -28,6 +28,7 @@ from tether.model.attributes import Attribute, parse_attributes
 from tether.model.events import Commit, Complete, Event, Notify, Reject, Start, Submit
 from tether.model.geometry import Placement, Stand, Sweep
 from tether.model.kinematics import Profile, path_time, position_at, remaining_path
+from tether.model.tolerance import same_point
 from tether.model.world import Point, Request, Scenario
 
 
@@ -356,7 +357,7 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> S
             return disabled(state, why)
         displaced.append(mid)
     for mid, path in commitment.chain:
-        if path[0] != state.units[mid].at:
+        if not same_point(path[0], state.units[mid].at):
             return disabled(state, f"the path for {mid} does not start where it is")
     why = own_path_refusal(e, commitment.chain[-1][1])
     if why:
@@ -421,7 +422,7 @@ def own_path_refusal(e: Entry, path: tuple[Point, ...]) -> str | None:
     """Why ``path`` cannot be request ``e``'s own move (§3.1, §5), or None."""
     if len(path) > MAX_SEGMENTS + 1:
         return f"a path of {len(path) - 1} segments (at most {MAX_SEGMENTS})"
-    if abs(path[-1][0] - e.to[0]) > 1e-9 or abs(path[-1][1] - e.to[1]) > 1e-9:
+    if not same_point(path[-1], e.to):
         return f"the path ends at [{path[-1][0]:g}, {path[-1][1]:g}], not at the destination [{e.to[0]:g}, {e.to[1]:g}]"
     if e.has(Attribute.STRAIGHT_LINE) and len(path) > 2:
         return f"a straight_line request moved along {len(path) - 1} segments"

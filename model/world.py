@@ -6,7 +6,8 @@ centre is ``p - tool``. Its *shadow* is the footprint, grown by the
 workspace's clearance on every side, extended along the two sides that face
 the cable edge up to that edge, clipped to the workspace: the cable is a rigid part of the
 module (§4.1), so shadows are what collide. Two shadows collide when their
-intersection has positive area; touching is allowed.
+intersection has positive area, more than the one tolerance deep in both
+directions (tolerance.py); touching is allowed.
 
 Everything here is a frozen value. Building these values from JSON, with
 checking, is :mod:`tether.model.scenario`'s job.
@@ -17,6 +18,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from enum import Enum
 from typing import TYPE_CHECKING
+
+from tether.model.tolerance import LENGTH
 
 if TYPE_CHECKING:
     from tether.model.kinematics import Profile
@@ -43,9 +46,10 @@ class Rect:
     y1: float
 
     def overlaps(self, other: Rect) -> bool:
-        """True when the intersection has positive area (touching is not overlap)."""
-        return (self.x0 < other.x1 and other.x0 < self.x1
-                and self.y0 < other.y1 and other.y0 < self.y1)
+        """True when the two overlap by more than LENGTH in both directions:
+        touching, within the one tolerance, is not overlap (tolerance.py)."""
+        return (min(self.x1, other.x1) - max(self.x0, other.x0) > LENGTH
+                and min(self.y1, other.y1) - max(self.y0, other.y0) > LENGTH)
 
     @property
     def width(self) -> float:
@@ -101,9 +105,10 @@ class Module:
         return shadow_of(self.footprint(at, workspace.clearance), self.cable, workspace)
 
     def fits(self, workspace: Workspace, at: Point | None = None) -> bool:
-        """True when the (ungrown) footprint at ``at`` lies inside the workspace."""
+        """True when the (ungrown) footprint at ``at`` lies inside the
+        workspace, poking out by LENGTH at most (tolerance.py)."""
         cx, cy = self.centre(at)
-        hw, hh = self.size[0] / 2.0, self.size[1] / 2.0
+        hw, hh = self.size[0] / 2.0 - LENGTH, self.size[1] / 2.0 - LENGTH
         return hw <= cx <= workspace.width - hw and hh <= cy <= workspace.height - hh
 
 

@@ -32,7 +32,7 @@ N_NOTCHES = 4
 
 
 def vertical_free(py, qy, f_at_x, B=Z3, eps=0.0):
-    """Contour.segment_free for px == qx: max(py, qy) <= f(px) + EPS (EPS = 0 over the reals)."""
+    """Contour.segment_free for px == qx: max(py, qy) <= f(px) + LENGTH (LENGTH = 0 over the reals)."""
     return B.max(py, qy) <= f_at_x + eps
 
 

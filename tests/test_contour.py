@@ -12,6 +12,7 @@ from tests.strategies import edges
 from tether.model.contour import Contour, envelope, envelope_incremental, flat_envelope, from_pieces, merge
 from tether.model.geometry import Obstacle, Stand, Sweep, path_clear, view
 from tether.model.world import Edge, Module, Workspace
+from tether.model.tolerance import LENGTH
 
 # Small integer worlds: touching happens often by chance, which is the point.
 CLEAR = 1e-4   # an overlap of more than this area is a collision for sure
@@ -211,7 +212,9 @@ def test_hits_at_the_joint_of_a_moving_obstacle():
     # o (north cable) sweeps right and up: its notch is flat, then slopes up from x = 450 (centre units).
     o = Module("o", (100, 100), Edge.NORTH, (300, 500))
     v = view(ws, p, [Obstacle(o, Sweep(((300, 500), (500, 700))))])
-    joint = 300 + 50 + 50          # o's right side at the start, plus p's half width
+    # o's right side at the start, plus p's half width, less the tolerance
+    # by which obstacles are narrowed (touching within LENGTH is allowed)
+    joint = 300 + 50 + 50 - LENGTH
     assert joint in v.contour.xs
     assert "o" in v.hits([(joint, 100), (joint, 480)])
     assert v.hits([(joint, 100), (joint, 350)]) == ()

@@ -27,11 +27,12 @@ from proofs import frames as pframes  # noqa: E402
 from proofs.common import PY  # noqa: E402
 from tests.strategies import modules, workspaces  # noqa: E402
 from tether.model import frames as mframes  # noqa: E402
-from tether.model.contour import (EPS, Contour, flat_envelope, from_pieces, merge, notch,  # noqa: E402
+from tether.model.contour import (Contour, flat_envelope, from_pieces, merge, notch,  # noqa: E402
                                   sweep_pieces)
 from tether.model.geometry import Obstacle, Stand, view, virtual_box  # noqa: E402
 from tether.model.kinematics import Profile  # noqa: E402
 from tether.model.planner import plan  # noqa: E402
+from tether.model.tolerance import LENGTH  # noqa: E402
 from tether.model.world import Edge, Module, Workspace  # noqa: E402
 
 coord = st.integers(-50, 50).map(float) | st.floats(-1e3, 1e3, allow_nan=False)
@@ -128,7 +129,7 @@ def test_merge_step_is_the_lemmas(x0, w, fu, fv, gu, gv, k):
 @given(st.lists(notch_st, max_size=6), st.integers(0, 40).map(lambda k: k / 2.0), coord, coord)
 def test_vertical_segment_test_is_the_lemmas(notches, x, py, qy):
     c = flat_envelope(0.0, 20.0, 20.0, [(a, b, v, f"n{i}") for i, (a, b, v) in enumerate(notches)])
-    assert c.segment_free((x, py), (x, qy)) == retraction.vertical_free(py, qy, c.value_at(x), PY, EPS)
+    assert c.segment_free((x, py), (x, qy)) == retraction.vertical_free(py, qy, c.value_at(x), PY, LENGTH)
 
 
 # --- lemma 5: swept contour ---------------------------------------------------------

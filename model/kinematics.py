@@ -60,16 +60,29 @@ def _is_sequence(value: object) -> bool:
     return isinstance(value, Sequence) and not isinstance(value, (str, bytes))
 
 
+# The physical range of a profile (mm/s^2, mm/s). Below it a move across
+# the platen takes days and the simulated run never ends in practice; above
+# it nothing moves (a linear motor reaches a few g and a few m/s). Inside it
+# every closed form below is a finite float with its full precision: no
+# square overflows (v^2 <= 1e10), no stage is a denormal.
+ACCELERATION = (1.0, 1e6)   # 1 mm/s^2 (1e-4 g) to 1e6 mm/s^2 (about 100 g)
+VELOCITY = (1.0, 1e5)       # 1 mm/s to 100 m/s
+
+
 def _check_pair(pair: object, where: str) -> tuple[float, float]:
     if not _is_sequence(pair) or len(pair) != 2:
         raise ProfileError(where, pair, "an (acceleration, velocity) pair must be a list of two numbers")
     out = []
-    for j, (value, what) in enumerate(zip(pair, ("acceleration", "velocity"))):
+    for j, (value, what, unit, (lo, hi)) in enumerate(zip(pair, ("acceleration", "velocity"),
+                                                          ("mm/s^2", "mm/s"), (ACCELERATION, VELOCITY))):
         if not _is_number(value):
             raise ProfileError(f"{where}[{j}]", value, f"{what} must be a number")
-        number = float(value)
-        if not (math.isfinite(number) and number > 0.0):
-            raise ProfileError(f"{where}[{j}]", value, f"{what} must be finite and > 0")
+        try:
+            number = float(value)
+        except OverflowError:   # an integer too large for a float
+            number = math.inf
+        if not (lo <= number <= hi):
+            raise ProfileError(f"{where}[{j}]", value, f"{what} must be between {lo:g} and {hi:g} {unit}")
         out.append(number)
     return out[0], out[1]
 

@@ -25,7 +25,9 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import TypeVar
 
 from tether.model.errors import ScenarioError
+from tether.model.geometry import Obstacle, Stand, Sweep, path_clear
 from tether.model.kinematics import Profile
+from tether.model.tolerance import LENGTH, same_point
 from tether.model.world import Edge, Module, Point, Rect, Request, Scenario, Workspace
 
 T = TypeVar("T")
@@ -54,16 +56,31 @@ def read_object(value: object, path: str, keys: tuple[set[str], set[str]]) -> Ma
     return value
 
 
-def read_number(value: object, path: str, *, positive: bool = False, nonnegative: bool = False) -> float:
+# The physical range of lengths (mm): a platen up to 100 m a side, where
+# float rounding stays far below the one tolerance (tolerance.py); modules
+# of at least a millimetre; clearances and tool offsets of sensible size.
+WORKSPACE_SIDE = (1.0, 1e5)
+MODULE_SIDE = (1.0, 1e5)
+CLEARANCE = (0.0, 1e3)
+TOOL_OFFSET = 1e5
+
+
+def read_number(value: object, path: str, *, positive: bool = False, nonnegative: bool = False,
+                within: tuple[float, float] | None = None, unit: str = "mm") -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ScenarioError(path, value, "expected a number")
-    number = float(value)
+    try:
+        number = float(value)
+    except OverflowError:   # an integer too large for a float
+        raise ScenarioError(path, value, "expected a finite number (too large for a float)") from None
     if not math.isfinite(number):
         raise ScenarioError(path, value, "expected a finite number")
     if positive and number <= 0:
         raise ScenarioError(path, value, "must be positive")
     if nonnegative and number < 0:
         raise ScenarioError(path, value, "must not be negative")
+    if within is not None and not within[0] <= number <= within[1]:
+        raise ScenarioError(path, value, f"must be between {within[0]:g} and {within[1]:g} {unit}")
     return number
 
 
@@ -81,29 +98,27 @@ def read_list(value: object, path: str, item: Callable[[object, str], T], *, min
     return tuple(item(v, f"{path}[{i}]") for i, v in enumerate(value))
 
 
-_REAL = (int, float)
-
-
-def read_point(value: object, path: str) -> Point:
+def read_point(value: object, path: str, bound: float = math.inf) -> Point:
     if type(value) is list and len(value) == 2:
         x, y = value
-        # Fast path for the common case; x - x == 0 is false for NaN and inf.
-        if type(x) in _REAL and type(y) in _REAL and x - x == 0 and y - y == 0:
-            return (float(x), float(y))
+        # Fast path for the common case: floats within the bound (false for NaN).
+        if type(x) is float and type(y) is float and -bound <= x <= bound and -bound <= y <= bound:
+            return (x, y)
     if not isinstance(value, list) or len(value) != 2:
         raise ScenarioError(path, value, "expected a pair [x, y]")
-    return (read_number(value[0], f"{path}[0]"), read_number(value[1], f"{path}[1]"))
+    span = None if bound == math.inf else (-bound, bound)
+    return (read_number(value[0], f"{path}[0]", within=span), read_number(value[1], f"{path}[1]", within=span))
 
 
-def read_size(value: object, path: str) -> tuple[float, float]:
+def read_size(value: object, path: str, within: tuple[float, float] = MODULE_SIDE) -> tuple[float, float]:
     if type(value) is list and len(value) == 2:
         w, h = value
-        if type(w) in _REAL and type(h) in _REAL and 0 < w < math.inf and 0 < h < math.inf:
-            return (float(w), float(h))
+        if type(w) is float and type(h) is float and within[0] <= w <= within[1] and within[0] <= h <= within[1]:
+            return (w, h)
     if not isinstance(value, list) or len(value) != 2:
         raise ScenarioError(path, value, "expected a pair [width, height]")
-    return (read_number(value[0], f"{path}[0]", positive=True),
-            read_number(value[1], f"{path}[1]", positive=True))
+    return (read_number(value[0], f"{path}[0]", positive=True, within=within),
+            read_number(value[1], f"{path}[1]", positive=True, within=within))
 
 
 _EDGES = {e.value: e for e in Edge}
@@ -126,9 +141,10 @@ def _join(path: str, key: str) -> str:
 def read_workspace(value: object, path: str = "workspace") -> Workspace:
     obj = read_object(value, path, _WORKSPACE_KEYS)
     return Workspace(
-        width=read_number(obj["width"], f"{path}.width", positive=True),
-        height=read_number(obj["height"], f"{path}.height", positive=True),
-        clearance=read_number(obj.get("clearance", 0), f"{path}.clearance", nonnegative=True),
+        width=read_number(obj["width"], f"{path}.width", positive=True, within=WORKSPACE_SIDE),
+        height=read_number(obj["height"], f"{path}.height", positive=True, within=WORKSPACE_SIDE),
+        clearance=read_number(obj.get("clearance", 0), f"{path}.clearance", nonnegative=True,
+                              within=CLEARANCE),
     )
 
 
@@ -138,15 +154,16 @@ def read_module(value: object, path: str, workspace: Workspace) -> Module:
     trail = None
     if "path" in obj:
         trail = read_list(obj["path"], f"{path}.path", read_point, min_len=2)
-        if trail[0] != at:
+        if not same_point(trail[0], at):
             raise ScenarioError(f"{path}.path[0]", list(trail[0]),
                                 f"the rest of a path starts at the module's position {list(at)}")
+        trail = (at,) + trail[1:]   # exactly there, whatever the digits said
     module = Module(
         id=read_string(obj["id"], f"{path}.id"),
         size=read_size(obj["size"], f"{path}.size"),
         cable=read_edge(obj["cable"], f"{path}.cable"),
         at=at,
-        tool=read_point(obj.get("tool", [0, 0]), f"{path}.tool"),
+        tool=read_point(obj.get("tool", [0, 0]), f"{path}.tool", TOOL_OFFSET),
         path=trail,
     )
     if not module.fits(workspace):
@@ -192,6 +209,12 @@ def load_scenario(doc: object) -> Scenario:
         a, b = clash
         raise ScenarioError(f"modules[{seen[b]}].at", list(modules[seen[b]].at),
                             f"shadow of module {b!r} overlaps the shadow of module {a!r} at the start")
+    crossing = first_crossing(workspace, modules)
+    if crossing is not None:
+        a, b = crossing
+        raise ScenarioError(f"modules[{seen[a]}].path", [list(p) for p in modules[seen[a]].path],
+                            f"the rest of module {a!r}'s path runs through "
+                            + (f"module {b!r}" if modules[seen[b]].path is None else f"module {b!r}'s path"))
     profile = Profile.from_pairs(top["profile"], field="profile")
     requests = read_list(top.get("requests", []), "requests", read_request)
     named: dict[str, int] = {}
@@ -207,7 +230,9 @@ def scenario_from_json(text: str | bytes) -> Scenario:
     """JSON text -> :class:`Scenario`; a syntax error is a ScenarioError too."""
     try:
         doc = json.loads(text)
-    except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+    except RecursionError:
+        raise ScenarioError("scenario", _snippet(text), "not valid JSON: nested too deeply") from None
+    except ValueError as exc:   # JSONDecodeError, UnicodeDecodeError, an integer of too many digits
         raise ScenarioError("scenario", _snippet(text), f"not valid JSON: {exc}") from None
     return load_scenario(doc)
 
@@ -215,6 +240,25 @@ def scenario_from_json(text: str | bytes) -> Scenario:
 def _snippet(text: str | bytes) -> str:
     s = text.decode("utf-8", "replace") if isinstance(text, bytes) else text
     return s if len(s) <= 40 else s[:37] + "..."
+
+
+# --- motions under way at the start ----------------------------------------
+
+def first_crossing(workspace: Workspace, modules: Sequence[Module]) -> tuple[str, str] | None:
+    """A moving module whose rest of path is not clear of another module
+    (standing where it is, or sweeping its own rest of path), with that
+    module; or None. Motions under way are moves in progress: the planning
+    state is consistent only if each sweeps clear of all the others (§3.3)."""
+    placed = [Obstacle(m, Sweep(m.path) if m.path is not None else Stand(m.at)) for m in modules]
+    for m in modules:
+        if m.path is None:
+            continue
+        others = [ob for ob in placed if ob.module.id != m.id]
+        if not path_clear(workspace, m, others, m.path):
+            for ob in others:
+                if not path_clear(workspace, m, [ob], m.path):
+                    return (m.id, ob.module.id)
+    return None
 
 
 # --- shadows overlapping at the start, in O(n log n) ------------------------
@@ -288,8 +332,10 @@ def _opposite(low: list[Tagged], high: list[Tagged], vertical: bool) -> tuple[st
 
 def _dominance(verticals: list[Tagged], horizontals: list[Tagged], v_edge: Edge, h_edge: Edge) -> tuple[str, str] | None:
     # A strip from the south edge [x0,x1]x[0,t] meets one from the east edge
-    # [a,W]x[b0,b1] iff x1 > a and t > b0; the other three pairings are the
-    # same test with a coordinate mirrored (negated).
+    # [a,W]x[b0,b1] (by more than LENGTH each way, tolerance.py) iff
+    # x1 > a + LENGTH and t > b0 + LENGTH (each strip is longer than LENGTH
+    # across itself); the other three pairings are the same test with a
+    # coordinate mirrored (negated).
     def vkey(r: Rect) -> tuple[float, float]:
         kx = r.x1 if h_edge is Edge.EAST else -r.x0
         ky = r.y1 if v_edge is Edge.SOUTH else -r.y0
@@ -305,10 +351,10 @@ def _dominance(verticals: list[Tagged], horizontals: list[Tagged], v_edge: Edge,
     best: tuple[float, Tagged] | None = None
     i = 0
     for (ka, kb), h in hs:
-        while i < len(vs) and vs[i][0][0] > ka:
+        while i < len(vs) and vs[i][0][0] > ka + LENGTH:
             if best is None or vs[i][0][1] > best[0]:
                 best = (vs[i][0][1], vs[i][1])
             i += 1
-        if best is not None and best[0] > kb:
+        if best is not None and best[0] > kb + LENGTH:
             return (best[1][0], h[0])
     return None

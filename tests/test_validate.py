@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import dataclasses
 import json
 import random
 import subprocess
@@ -271,13 +272,17 @@ def test_unknown_move_and_malformed_event():
 
 
 def test_a_collision_is_found_by_sampling():
-    # The world hands us m1 already moving straight through m2: nothing the
-    # scheduler decides can prevent it, and the samples must see it.
-    moving = dict(mod("m1", "south", (100, 150)), path=[[100, 150], [600, 150]])
-    doc = cell([moving, mod("m2", "north", (350, 230))], [])
-    ev = trace(doc)
-    v = refused(doc, ev, "collision between m1 and m2 at t=")
-    assert v.action == "Complete"
+    # A world with m1 already moving straight through m2: the loader refuses
+    # it (test_scenario), so it is built as a value here. Nothing the
+    # scheduler decides can prevent the collision, and the samples must see it.
+    doc = cell([mod("m1", "south", (100, 150)), mod("m2", "north", (350, 230))], [])
+    sc = load_scenario(doc)
+    sc = dataclasses.replace(sc, modules=(dataclasses.replace(sc.modules[0], path=((100.0, 150.0), (600.0, 150.0))),
+                                          sc.modules[1]))
+    ev = [e.to_json() for e in simulate(sc).events]
+    verdict = validate(sc, [(i + 1, e) for i, e in enumerate(ev)])
+    assert not verdict.valid and "collision between m1 and m2 at t=" in verdict.violation.reason
+    assert verdict.violation.action == "Complete"
 
 
 def test_a_straight_line_request_moves_in_one_segment():

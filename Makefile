@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 PYTEST := $(PY) -m pytest
 
-.PHONY: run test spec conformance proofs bench setup clean
+.PHONY: run test spec conformance proofs bench soak setup clean
 
 setup: $(STAMP)
 
@@ -36,6 +36,11 @@ conformance: $(STAMP)
 ## proofs: z3 proofs of the lemmas the model relies on, each with a wrong twin that must be refuted
 proofs: $(STAMP)
 	$(PY) proofs/run.py
+
+## soak: random real-coordinate worlds run end to end for SOAK_SECONDS (failing scenarios in soak-failures/)
+SOAK_SECONDS ?= 600
+soak: $(STAMP)
+	$(PY) -m tether.runtime.soak --seconds $(SOAK_SECONDS) --out soak-failures
 
 ## bench: benchmarks, tables and plots under bench/results/ (never pass/fail)
 bench: $(STAMP)

@@ -149,6 +149,27 @@ class _Cascade:
         """The part of a world that may not be displaced (spec: Fixed)."""
         return {k: v for k, v in world.items() if not self.displaceable(k)}
 
+    def why_fixed(self, mid: str) -> str:
+        """Why a module may not be displaced for this request (§3.3.1)."""
+        u = self.state.units.get(mid)
+        if u is None:
+            return f"{mid} is unknown"
+        if mid in self.tree:
+            return f"{mid} is moved by this request already"
+        if u.move is not None:
+            return f"{mid} has a planned move"
+        return f"{mid} is owned by {u.owner}"
+
+    def unhelped(self, direct, around) -> str:
+        """The reason when even displacing every module that may be displaced
+        leaves no path: what is in the way, and why it cannot be moved."""
+        why = "; ".join(self.why_fixed(b) for b in around.blockers)
+        if not why:
+            return f"{direct.reason}; no displacement helps: {around.reason}"
+        if around.reason == direct.reason:
+            return f"{direct.reason}, which cannot be displaced: {why}"
+        return f"{direct.reason}; no displacement helps: {around.reason} ({why})"
+
     def destination(self, o: str) -> Point | None:
         """Where to displace o now (spec: DisplacementDestination)."""
         world = self.world(o)
@@ -169,8 +190,7 @@ class _Cascade:
             return direct.path
         around = geo.plan(mid, at, goal, self.fixed(world), straight)
         if not around.found:
-            return Blocked(f"{direct.reason}; no displacement helps: {around.reason}",
-                           around.blockers or direct.blockers)
+            return Blocked(self.unhelped(direct, around), around.blockers or direct.blockers)
         self.reserved.append((mid, Sweep(around.path)))
         children = sorted((o for o in geo.hits(mid, around.path, world) if self.displaceable(o)),
                           key=self.order.__getitem__)

@@ -37,6 +37,7 @@ from bisect import bisect_left, bisect_right
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
 
+from tether.model.errors import InternalError
 from tether.model.tolerance import LENGTH  # overlaps this thin count as touching (the one rule)
 
 Piece = tuple[float, float, float, float]  # (x0, x1, y at x0+, y at x1-) on the open interval
@@ -83,7 +84,7 @@ class Contour:
         if i < len(xs) and xs[i] == x:
             return self.pv[i]
         if i == 0 or i == len(xs):
-            raise ValueError(f"x = {x} is outside the contour's domain [{xs[0]}, {xs[-1]}]")
+            raise InternalError(f"x = {x} is outside the contour's domain [{xs[0]}, {xs[-1]}]")
         return self._on_piece(i - 1, x)
 
     def minimum(self, x0: float, x1: float) -> float:
@@ -196,7 +197,7 @@ class _Builder:
 def merge(f: Contour, g: Contour) -> Contour:
     """The pointwise minimum of two contours on the same domain, in one linear pass."""
     if f.xs[0] != g.xs[0] or f.xs[-1] != g.xs[-1]:
-        raise ValueError("contours to merge must share their domain")
+        raise InternalError("contours to merge must share their domain")
     fx, gx = f.xs, g.xs
     out = _Builder(fx[0], min(f.pv[0], g.pv[0]))
     i = j = 0
@@ -312,7 +313,7 @@ def envelope(contours: Sequence[Contour]) -> Contour:
     """Pointwise minimum of many contours by a balanced tree of linear merges."""
     layer = list(contours)
     if not layer:
-        raise ValueError("envelope of no contours")
+        raise InternalError("envelope of no contours")
     while len(layer) > 1:
         nxt = [merge(layer[i], layer[i + 1]) for i in range(0, len(layer) - 1, 2)]
         if len(layer) % 2:

@@ -2,7 +2,8 @@
 
 Expected outcomes (no path, a rejected request) are values, never exceptions.
 Exceptions are for input that cannot be understood (a malformed scenario, a
-bad acceleration profile) and for calling the model wrongly. Every one of
+bad acceleration profile), for calling the model wrongly, and for the model
+finding that it broke one of its own rules (:class:`InternalError`, a bug). Every one of
 them derives from :class:`TetherError`, so a shell (the CLI, the daemon) can
 catch one class at its seam and turn it into a clear message.
 """
@@ -30,6 +31,13 @@ class ScenarioError(TetherError, ValueError):
 
 class ProfileError(ScenarioError):
     """An acceleration profile that no controller could execute."""
+
+
+class InternalError(TetherError):
+    """tether broke one of its own rules: a bug, never the input's fault.
+
+    The message names the rule (a spec action that was not enabled, an
+    invariant). A shell reports it apart from bad input (the CLI: exit 3)."""
 
 
 def _show(value: object) -> str:

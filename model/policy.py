@@ -30,6 +30,7 @@ from collections.abc import Callable
 from dataclasses import dataclass
 
 from tether.model.commitment import Blocked, find_commitment
+from tether.model.errors import InternalError
 from tether.model.events import Event
 from tether.model.kinematics import path_time
 from tether.model.planning import Geometry
@@ -145,7 +146,7 @@ def apply(state: State, action: Action, now: float) -> Step:
         return commit_move(state, action.request, action.commitment, now)
     if action.name == "StartMove":
         return start_move(state, action.move, True, now)
-    raise ValueError(f"unknown action {action.name}")
+    raise InternalError(f"unknown action {action.name}")
 
 
 def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo: dict | None = None,
@@ -165,7 +166,8 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
     clashes = memo.setdefault(_CLASHES, Clashes()) if memo is not None else Clashes()
 
     def take(step: Step) -> State:
-        assert step.enabled, step.why
+        if not step.enabled:   # the policy chose only enabled actions: a bug if not
+            raise InternalError(f"the policy took an action that is not enabled: {step.why}")
         events.extend(step.events)
         commands.extend(step.commands)
         return step.state

@@ -10,8 +10,10 @@ lists the requests still waiting when nothing can progress any more.
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, replace
 
+from tether.model.errors import InternalError
 from tether.model.events import Event, Quiesce
 from tether.model.planning import ContourGeometry
 from tether.model.policy import CONTENTION_WEIGHT, PATIENCE, WINDOW, advance
@@ -21,7 +23,11 @@ from tether.runtime.clock import ManualClock
 from tether.runtime.controller import SimulatedController
 
 TICK = 0.05          # s of simulated time between control cycles while modules move
-MAX_TIME = 24 * 3600.0
+# A run ends when nothing moves and nothing can be decided: with every move
+# finite and some committed move always viable (§3.3), it does. The slowest
+# profile in range (1 mm/s) across the largest platen waits 2e6 ticks; more
+# than this many cycles is a bug, reported as one.
+MAX_CYCLES = 10_000_000
 
 
 @dataclass
@@ -31,6 +37,8 @@ class Run:
     state: State
     events: list[Event]
     makespan: float
+    cycles: int = 0          # control cycles run
+    slowest: float = 0.0     # s of wall time of the slowest control cycle (a measurement, never compared)
 
 
 def simulate(scenario: Scenario, tick: float = TICK, choose=None, window: int = WINDOW,
@@ -51,7 +59,8 @@ def simulate(scenario: Scenario, tick: float = TICK, choose=None, window: int = 
             step = submit_request(state, replace(request, id=None), 0.0, geo.inside)
         state = step.state
         events.extend(step.events)
-    makespan = 0.0
+    makespan = slowest = 0.0
+    cycles = 0
     memo: dict = {}
     while True:
         now = clock.now()
@@ -61,7 +70,10 @@ def simulate(scenario: Scenario, tick: float = TICK, choose=None, window: int = 
             state = step.state
             events.extend(step.events)
             makespan = max(makespan, done.t)
+        began = time.perf_counter()
         step = advance(state, geo, now, memo=memo, choose=choose, window=window, patience=patience, weight=weight)
+        slowest = max(slowest, time.perf_counter() - began)
+        cycles += 1
         state = step.state
         events.extend(step.events)
         for cmd in step.commands:
@@ -73,12 +85,13 @@ def simulate(scenario: Scenario, tick: float = TICK, choose=None, window: int = 
             continue
         finish = min(mv.predicted_finish for mv in moving)
         nxt = min(finish, now + tick) if _anything_waits(state) else finish
-        if nxt > MAX_TIME:
-            break
+        if cycles >= MAX_CYCLES:
+            raise InternalError(f"the run did not come to rest after {cycles} control cycles (t = {now:g} s): "
+                                "a consistent planning state always has a viable committed move (§3.3)")
         clock.set(max(nxt, now))
     waiting = tuple((e.id, e.reason or "waiting") for e in state.queued())
     events.append(Quiesce(clock.now(), waiting))
-    return Run(state, events, makespan)
+    return Run(state, events, makespan, cycles, slowest)
 
 
 def _anything_waits(state: State) -> bool:

@@ -16,7 +16,17 @@ the attributes (notify, immediate, straight_line, non_disturbing) are kept;
 every committed path is free in the STATIC perspective (so it is eventually
 viable); and between events the shadows of the modules, placed by the
 closed-form kinematics and sampled every ``SAMPLE`` seconds of trace time,
-never overlap. A Quiesce must account for every open request.
+never overlap. A Quiesce must account for every open request. A scenario
+that lists its requests is run with exactly those, in order (the trace of
+another scenario is not its trace).
+
+A trace may stop before its Quiesce (a daemon's journal read while it runs,
+a run cut short): it is then a valid *prefix* if nothing so far breaks a
+rule, reported with what it leaves open (requests not finished, a verdict,
+a Start or a Notify owed at the last event's time, the scenario's requests
+not yet submitted); ``complete=True`` (the CLI's ``--complete``) makes a
+prefix an error. Times and places are compared by the one tolerance rule
+(:mod:`tether.model.tolerance`).
 
 Some obligations are only known to be broken later (an illegal request that
 is never rejected, a Notify that never comes): they are kept open until the
@@ -45,17 +55,16 @@ from tether.model.kinematics import path_time, position_at
 from tether.model.planning import ContourGeometry
 from tether.model.policy import startable
 from tether.model.scenario import scenario_from_json
+from tether.model.tolerance import later, same_point, same_time
 from tether.model.scheduler import (MAX_SEGMENTS, WORLD, Commitment, Entry, Move, Perspective, State, Status,
                                     commit_move, complete_move, displacement_refusal, initial_state,
                                     own_path_refusal, placements, reject_request, start_move, submit_request)
 from tether.model.world import Point, Request, Scenario
 
 SAMPLE = 0.005       # s of trace time between collision samples
-TIME_TOL = 1e-6      # relative tolerance on kinematic times
-POS_TOL = 1e-6       # relative tolerance on positions (mm)
-OVERLAP_TOL = 1e-6   # overlaps thinner than this (mm) count as touching
 
 ACTIONS = ("Submit", "Reject", "Commit", "Start", "Complete", "Notify", "Quiesce")
+END = "end of the trace"   # where a trace that must be whole, and is not, breaks
 
 
 class TraceError(TetherError, ValueError):
@@ -73,21 +82,40 @@ class Violation:
     reason: str
 
     def __str__(self) -> str:
+        if self.action == END:
+            return f"invalid at the end of the trace (after event {self.index - 1}): {self.reason}"
         what = f"{self.action} {self.ident}" if self.ident else self.action
         return f"invalid at event {self.index} (line {self.line}): {what}: {self.reason}"
 
 
 @dataclass(frozen=True, slots=True)
 class Verdict:
+    """The replay's answer: the first violation, if any; else whether the
+    trace is whole (it ends with its Quiesce) or a valid *prefix*, and what
+    a prefix leaves open."""
+
     events: int
     violation: Violation | None = None
+    complete: bool = True
+    open: tuple[str, ...] = ()
 
     @property
     def valid(self) -> bool:
         return self.violation is None
 
     def __str__(self) -> str:
-        return f"valid: {self.events} events" if self.violation is None else str(self.violation)
+        if self.violation is not None:
+            return str(self.violation)
+        if self.complete:
+            return f"valid: {self.events} events"
+        return f"valid prefix: {self.events} events (no Quiesce yet); still open: {_listing(self.open)}"
+
+
+def _listing(items: Sequence[str]) -> str:
+    if not items:
+        return "nothing"
+    shown = ", ".join(items[:12])
+    return shown + (f" and {len(items) - 12} more" if len(items) > 12 else "")
 
 
 class _Broken(Exception):
@@ -165,9 +193,20 @@ def _str(ev: dict, key: str) -> str:
 
 
 def _num(v: object, what: str) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
-        raise _Bad(f"{what} must be a finite number, got {v!r}")
-    return float(v)
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise _Bad(f"{what} must be a finite number, got {_brief(v)}")
+    try:
+        number = float(v)
+    except OverflowError:   # an integer too large for a float
+        number = math.inf
+    if not math.isfinite(number):
+        raise _Bad(f"{what} must be a finite number, got {_brief(v)}")
+    return number
+
+
+def _brief(v: object) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
 
 
 def _point(v: object, what: str) -> Point:
@@ -190,16 +229,13 @@ def _int(ev: dict, key: str) -> int:
     return v
 
 
-def _close(a: float, b: float, tol: float) -> bool:
-    return abs(a - b) <= tol * max(1.0, abs(a), abs(b))
-
-
-def _same_point(p: Point, q: Point) -> bool:
-    return _close(p[0], q[0], POS_TOL) and _close(p[1], q[1], POS_TOL)
-
-
 def _show(p: Point) -> str:
     return f"[{p[0]:g}, {p[1]:g}]"
+
+
+def _describe(r: Request, rid: str | None) -> str:
+    name = f"{rid} " if rid else ""
+    return f"{name}({r.process}: {r.module} to {_show(r.to)}, attributes {list(r.attributes)})"
 
 
 # --- the replay --------------------------------------------------------------
@@ -248,6 +284,7 @@ class _Replay:
         self.must_notify: dict[str, _Here] = {}             # model rid -> its Complete
         self.now = 0.0
         self.quiesced = False
+        self.submitted = 0                          # how many Submits so far (the scenario's requests, in order)
         for vid, mv in self.state.moves.items():   # motions under way at time 0
             self.moves[vid] = vid
             self.started_at[vid] = 0.0
@@ -283,15 +320,28 @@ class _Replay:
         except _Bad as bad:
             raise here.broken(f"malformed event: {bad}") from None
 
-    def finish(self) -> None:
-        """The end of the trace: settle what is owed, and let running motions end."""
-        if self.cascade:
-            self._unfinished_cascade()
-        self._settle_obligations()
+    def finish(self) -> tuple[str, ...]:
+        """The end of the trace: let running motions end (sampling them);
+        what is still open when it stops before its Quiesce. What is owed
+        at the last event's time (a verdict, a Start, a Notify, the rest of
+        a cascade) could still follow it, so it is open, not broken."""
         if self.last is not None:
             ends = [self._finish_time(mv) for mv in self._running()]
             if ends:
                 self._sample(self.last, self.now, max(ends))
+        if self.quiesced:
+            return ()
+        out = [f"{self.trace_ids[e.id]} ({'awaiting its verdict' if e.status is Status.PENDING else e.status.value})"
+               for e in sorted(self.state.requests.values(), key=lambda e: e.seq)
+               if e.status not in (Status.DONE, Status.REJECTED)]
+        if self.cascade:
+            out.append(f"the cascade of {self.cascade_request} (its own move not committed yet)")
+        out += [f"the Start of {self._trace_move(vid)}" for vid in self.must_start]
+        out += [f"the Notify of {self.trace_ids[rid]}" for rid in self.must_notify]
+        unsent = len(self.scenario.requests) - self.submitted
+        if unsent > 0:
+            out.append(f"{unsent} of the scenario's requests not submitted")
+        return tuple(out)
 
     # -- time ------------------------------------------------------------------
 
@@ -304,7 +354,7 @@ class _Replay:
     def _advance(self, here: _Here, t: float) -> None:
         for mv in self._running():
             end = self._finish_time(mv)
-            if end < t and not _close(end, t, TIME_TOL):
+            if later(t, end):
                 raise here.broken(f"move {self._trace_move(mv.id)} ({mv.module}) ended at t={end!r} "
                                   f"but no Complete was recorded before t={t!r}")
         self._sample(here, self.now, t)
@@ -329,8 +379,7 @@ class _Replay:
                 ws, position_at(profile, mv.path, t - mv.started))) for mv in running]
             for i, (a, ra) in enumerate(shadows):
                 for b, rb in shadows[i + 1:] + still:
-                    if (min(ra.x1, rb.x1) - max(ra.x0, rb.x0) > OVERLAP_TOL
-                            and min(ra.y1, rb.y1) - max(ra.y0, rb.y0) > OVERLAP_TOL):
+                    if ra.overlaps(rb):
                         raise here.broken(f"collision between {a} and {b} at t={t:.6f}")
 
     def _settle_obligations(self) -> None:
@@ -390,6 +439,7 @@ class _Replay:
                           tuple(attrs))
         if trace_rid in self.requests:
             raise here.broken(f"duplicate request id {trace_rid}")
+        self._as_listed(here, trace_rid, request)
         step = submit_request(self.state, request, t, self.geo.inside)
         rid = step.events[0].request
         self.requests[trace_rid], self.trace_ids[rid] = rid, trace_rid
@@ -397,6 +447,24 @@ class _Replay:
         e = self.state.requests[rid]
         if e.status is Status.PENDING:      # illegal, or immediate: a verdict is owed now
             self.undecided[rid] = (here, e.reason or "")
+
+    def _as_listed(self, here: _Here, trace_rid: str, request: Request) -> None:
+        """A scenario that lists its requests is run with exactly those, in
+        order: the trace of another scenario, or of another run, is not its
+        trace."""
+        listed = self.scenario.requests
+        k, self.submitted = self.submitted, self.submitted + 1
+        if not listed:
+            return
+        if k >= len(listed):
+            raise here.broken(f"request {trace_rid} is not in the scenario (it lists {len(listed)})")
+        want = listed[k]
+        same = (want.process == request.process and want.module == request.module
+                and same_point(want.to, request.to) and tuple(want.attributes) == tuple(request.attributes)
+                and (want.id is None or want.id == trace_rid))
+        if not same:
+            raise here.broken(f"the scenario's request {k + 1} is {_describe(want, want.id)}, "
+                              f"the trace submits {_describe(request, trace_rid)}")
 
     def _reject(self, here: _Here, ev: dict, t: float) -> None:
         e = self._entry(here, _str(ev, "request"))
@@ -426,7 +494,7 @@ class _Replay:
             raise here.broken(f"unknown module {module}")
         if len(path) > MAX_SEGMENTS + 1:   # for any move of a cascade, not only the request's own
             raise here.broken(f"a path of {len(path) - 1} segments (at most {MAX_SEGMENTS})")
-        if path[0] != u.at:
+        if not same_point(path[0], u.at):
             raise here.broken(f"the path starts at {_show(path[0])}, not where {module} is ({_show(u.at)})")
         if not self.cascade:
             planned = [self.precedence[vid] for vid in self.state.moves if vid in self.precedence]
@@ -436,7 +504,7 @@ class _Replay:
             self.cascade_request, self.cascade_precedence, self.cascade_t = trace_rid, precedence, t
         elif precedence != self.cascade_precedence:
             raise here.broken(f"precedence {precedence} differs from its cascade's ({self.cascade_precedence})")
-        elif t != self.cascade_t:
+        elif not same_time(t, self.cascade_t):
             raise here.broken("the commits of one cascade must share one time")
         link = _Link(here, trace_vid, module, path)
         if module != e.module:
@@ -521,9 +589,9 @@ class _Replay:
         if module != mv.module:
             raise here.broken(f"move {here.ident} is for module {mv.module}, not {module}")
         end = self._finish_time(mv)
-        if not _close(t, end, TIME_TOL):
+        if not same_time(t, end):
             raise here.broken(f"a time the kinematics cannot produce: the path ends at t={end!r}, not t={t!r}")
-        if not _same_point(at, mv.path[-1]):
+        if not same_point(at, mv.path[-1]):
             raise here.broken(f"completed at {_show(at)}, but the path ends at {_show(mv.path[-1])}")
         step = complete_move(self.state, vid, t)
         if not step.enabled:
@@ -559,6 +627,8 @@ class _Replay:
             listed.append(rid)
         for mv in self._running():
             raise here.broken(f"Quiesce while move {self._trace_move(mv.id)} ({mv.module}) is in progress")
+        if self.submitted < len(self.scenario.requests):
+            raise here.broken(f"Quiesce before the scenario's request {self.submitted + 1} was submitted")
         for rid in listed:
             e = self._entry(here, rid)
             if e.status in (Status.DONE, Status.REJECTED):
@@ -572,31 +642,31 @@ class _Replay:
 
 # --- the core and the shell ------------------------------------------------------
 
-def validate(scenario: Scenario, events: Sequence[tuple[int, object]]) -> Verdict:
-    """Replay ``events`` ((line, event) pairs) from the scenario's world; the first violation, if any."""
+def validate(scenario: Scenario, events: Sequence[tuple[int, object]], complete: bool = False) -> Verdict:
+    """Replay ``events`` ((line, event) pairs) from the scenario's world; the
+    first violation, if any. A trace without its Quiesce is a valid prefix
+    (with what it leaves open), or, when ``complete`` is asked for, broken
+    at its end."""
     replay = _Replay(scenario)
     try:
         for index, (line, ev) in enumerate(events, start=1):
             replay.event(index, line, ev)
-        replay.finish()
+        still = replay.finish()
     except _Broken as broken:
         return Verdict(len(events), broken.violation)
-    return Verdict(len(events))
+    if replay.quiesced:
+        return Verdict(len(events))
+    if complete:
+        line = (events[-1][0] + 1) if events else 1
+        return Verdict(len(events), Violation(len(events) + 1, line, END, "",
+                                              f"the trace stops before its Quiesce; still open: {_listing(still)}"))
+    return Verdict(len(events), complete=False, open=still)
 
 
-def validate_answer(scenario_text: str, trace_text: str, out: TextIO, err: TextIO) -> int:
-    """The CLI verb: 0 valid, 1 invalid (with the step and the reason), 2 unreadable input."""
-    try:
-        scenario = scenario_from_json(scenario_text)
-    except TetherError as exc:
-        err.write(f"tether: scenario: {exc}\n")
-        return 2
-    try:
-        events = parse_trace(trace_text)
-    except TraceError as exc:
-        err.write(f"tether: {exc}\n")
-        return 2
-    verdict = validate(scenario, events)
+def validate_answer(scenario: Scenario, events: Sequence[tuple[int, object]], out: TextIO,
+                    complete: bool = False) -> int:
+    """The CLI verb's core: the verdict on ``out``; 0 valid (a whole trace,
+    or a valid prefix unless ``complete``), 1 invalid."""
+    verdict = validate(scenario, events, complete)
     out.write(f"{verdict}\n")
     return 0 if verdict.valid else 1
-

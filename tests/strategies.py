@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 from hypothesis import strategies as st
 
 from tether.model.world import Edge, Module, Workspace
@@ -34,3 +36,32 @@ def _coord(lo: float, hi: float, snap: bool):
     if not snap:
         return inner
     return st.one_of(st.just(lo), st.just(hi), inner, st.integers(int(lo) + 1, max(int(lo) + 1, int(hi))).map(float).filter(lambda v: lo <= v <= hi))
+
+
+def reals(lo: float, hi: float):
+    """Numbers in [lo, hi] as scenarios have them: whole, one decimal, many
+    decimals, and the ends of the range."""
+    raw = st.floats(lo, hi, allow_nan=False, allow_infinity=False)
+    return st.one_of(raw, raw.map(lambda x: min(max(round(x, 1), lo), hi)),
+                     st.integers(math.ceil(lo), max(math.ceil(lo), math.floor(hi))).map(float)
+                     .filter(lambda x: lo <= x <= hi),
+                     st.sampled_from([lo, hi]))
+
+
+class HypothesisSource:
+    """tether.runtime.worlds.Source over Hypothesis draws, so a failing world shrinks."""
+
+    def __init__(self, data) -> None:
+        self.data = data
+
+    def real(self, lo: float, hi: float) -> float:
+        return self.data.draw(st.floats(lo, hi, allow_nan=False, allow_infinity=False)) if lo < hi else lo
+
+    def integer(self, lo: int, hi: int) -> int:
+        return self.data.draw(st.integers(lo, hi))
+
+    def choice(self, options):
+        return self.data.draw(st.sampled_from(list(options)))
+
+    def chance(self, p: float) -> bool:
+        return self.data.draw(st.integers(0, 999)) < p * 1000

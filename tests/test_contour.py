@@ -13,37 +13,50 @@ from tether.model.contour import Contour, envelope, envelope_incremental, flat_e
 from tether.model.geometry import Obstacle, Stand, Sweep, path_clear, view
 from tether.model.world import Edge, Module, Workspace
 from tether.model.tolerance import LENGTH
+from tests.strategies import reals
 
 # Small integer worlds: touching happens often by chance, which is the point.
 CLEAR = 1e-4   # an overlap of more than this area is a collision for sure
 
 
 @st.composite
-def small_module(draw, ws: Workspace, ident: str) -> Module:
-    w = draw(st.integers(10, 80))
-    h = draw(st.integers(10, 80))
-    tx = draw(st.integers(-w // 2, w // 2))
-    ty = draw(st.integers(-h // 2, h // 2))
-    cx = draw(st.integers(math.ceil(w / 2), int(ws.width - w / 2)))
-    cy = draw(st.integers(math.ceil(h / 2), int(ws.height - h / 2)))
-    return Module(ident, (float(w), float(h)), draw(edges), (float(cx + tx), float(cy + ty)), (float(tx), float(ty)))
+def small_module(draw, ws: Workspace, ident: str, real: bool = False) -> Module:
+    """A module that fits; whole millimetres, or real numbers (``real``)."""
+    num = (lambda lo, hi: draw(reals(lo, hi))) if real else (lambda lo, hi: float(draw(st.integers(
+        math.ceil(lo), math.floor(hi)))))
+    w, h = num(10, 80), num(10, 80)
+    tx, ty = num(-w // 2, w // 2), num(-h // 2, h // 2)
+    cx = num(math.ceil(w / 2), math.floor(ws.width - w / 2))
+    cy = num(math.ceil(h / 2), math.floor(ws.height - h / 2))
+    return Module(ident, (w, h), draw(edges), (cx + tx, cy + ty), (tx, ty))
 
 
 @st.composite
 def placed_point(draw, m: Module, ws: Workspace):
-    cx = draw(st.integers(math.ceil(m.size[0] / 2), int(ws.width - m.size[0] / 2)))
-    cy = draw(st.integers(math.ceil(m.size[1] / 2), int(ws.height - m.size[1] / 2)))
+    lo_x, hi_x = math.ceil(m.size[0] / 2), math.floor(ws.width - m.size[0] / 2)
+    lo_y, hi_y = math.ceil(m.size[1] / 2), math.floor(ws.height - m.size[1] / 2)
+    if draw(st.booleans()):
+        cx, cy = draw(st.integers(lo_x, hi_x)), draw(st.integers(lo_y, hi_y))
+    else:
+        cx, cy = draw(reals(lo_x, hi_x)), draw(reals(lo_y, hi_y))
     return (cx + m.tool[0], cy + m.tool[1])
 
 
 @st.composite
 def scene(draw, max_obstacles: int = 5):
-    ws = Workspace(float(draw(st.integers(200, 400))), float(draw(st.integers(200, 400))),
-                   float(draw(st.sampled_from([0, 0, 1, 2]))))
-    planner = draw(small_module(ws, "p"))
+    """A planning module and obstacles standing or sweeping; half the scenes
+    in whole millimetres, half in real numbers (sizes, tool offsets,
+    positions, clearance)."""
+    real = draw(st.booleans())
+    if real:
+        ws = Workspace(draw(reals(200, 400)), draw(reals(200, 400)), draw(st.sampled_from([0.0, 1e-9]) | reals(0, 2)))
+    else:
+        ws = Workspace(float(draw(st.integers(200, 400))), float(draw(st.integers(200, 400))),
+                       float(draw(st.sampled_from([0, 0, 1, 2]))))
+    planner = draw(small_module(ws, "p", real))
     obstacles = []
     for i in range(draw(st.integers(0, max_obstacles))):
-        m = draw(small_module(ws, f"o{i}"))
+        m = draw(small_module(ws, f"o{i}", real))
         if draw(st.booleans()):
             obstacles.append(Obstacle(m, Stand(m.at)))
         else:

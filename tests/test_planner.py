@@ -48,8 +48,10 @@ def test_every_returned_path_is_free_and_reasonable(sc, data):
     if not assume_start_free or result.path is None:
         return
     path = result.path
-    assert path[0] == m.at and all(math.isclose(a, b, abs_tol=1e-9) for a, b in zip(path[-1], goal))
+    assert path[0] == m.at and path[-1] == goal     # exactly, by construction
     assert 1 <= len(path) <= 4
+    if result.shape != "straight":   # L and retract legs are exactly axis-parallel in the world
+        assert all(p[0] == q[0] or p[1] == q[1] for p, q in zip(path, path[1:])), path
     assert path_area(m, ws, path, regions) <= CLEAR
     assert densely(m, ws, path, regions) <= CLEAR
     xs = [v.centre(p)[0] for p in path]

@@ -364,3 +364,12 @@ def test_a_second_release_is_served_too():
     ev = trace(doc)
     assert [c["owner"] for c in actions(ev, "Complete")] == ["p1", None, None]
     assert ev[-1]["waiting"] == []
+
+
+def test_a_request_blocked_by_an_owned_module_names_the_owner():
+    doc = cell([mod("m1", "south", (600, 300)), mod("m2", "west", (300, 100))],
+               [{"process": "p2", "module": "m2", "to": [300, 100], "attributes": ["acquire"]},
+                {"process": "p1", "module": "m1", "to": [100, 300]}])
+    waiting = trace(doc)[-1]["waiting"]
+    assert waiting == [{"request": "r2",
+                        "reason": "destination occupied by m2, which cannot be displaced: m2 is owned by p2"}]

@@ -8,6 +8,11 @@ area (world.Rect.overlaps) iff ``a - hw < x < b + hw`` and ``y > c - hh``:
 exactly the open notch ``contour.notch`` returns. So the planning module is
 a point, and each obstacle forbids the region above a flat notch.
 
+With the one tolerance rule (tolerance.py: colliding is overlapping by more
+than L both ways), the same holds for the notch narrowed by L along x, with
+the centre allowed L above it along y: what geometry._contribution builds
+(``tolerant_notch``) and View.point_free tests.
+
 Two forms: the brief's (box inside the workspace, shadow unclipped), and the
 code's (view() builds the notch from the *unclipped* virtual box of
 geometry.virtual_box, while the shadows that really collide are clipped to the
@@ -60,6 +65,24 @@ def in_notch(x, y, n, B=PY):
     return B.and_(lo < x, x < hi, y > v)
 
 
+def tolerant_notch(box, hw, hh, L):
+    """What geometry._contribution builds for a standing obstacle: the notch
+    with the planning module's half width narrowed by the tolerance
+    (tolerance.LENGTH); a point is then free when y <= value + L."""
+    return notch_formula(box, hw - L, hh)
+
+
+def in_tolerant_notch(x, y, n, L, B=PY):
+    lo, hi, v = n
+    return B.and_(lo < x, x < hi, y > v + L)
+
+
+def collide(r, q, L, B=PY):
+    """tolerance.boxes_collide / world.Rect.overlaps on (x0, y0, x1, y1):
+    overlapping by more than L in both directions."""
+    return B.and_(B.min(r[2], q[2]) - B.max(r[0], q[0]) > L, B.min(r[3], q[3]) - B.max(r[1], q[1]) > L)
+
+
 def checks() -> list[Check]:
     x, y, w, h, cl, W, H = z3.Reals("x y w h cl W H")
     a, b, c, d = z3.Reals("a b c d")
@@ -84,7 +107,28 @@ def checks() -> list[Check]:
     no_clear = real == in_notch(x, y, notch_formula(box, w / 2, h / 2), Z3)
     lo, hi, v = notch_formula(box, hw, hh)
     closed = overlaps(mine, rect, Z3) == z3.And(lo <= x, x <= hi, y >= v)
+    # The one tolerance rule (tolerance.py): colliding means overlapping by
+    # more than L both ways; the kernel's notch is narrowed by L along x and
+    # lets the centre L above it along y. Premises: shadows wider and taller
+    # than L (modules are at least 1 mm, L is 1e-6 mm).
+    L = z3.Real("L")
+    thick = [L > 0, w > L, h > L]
+    tolerant = collide(mine, rect, L, Z3) == in_tolerant_notch(x, y, tolerant_notch(box, hw, hh, L), L, Z3)
+    inside_t = [0 <= a, b - a > L, 0 <= c, d - c > L, y + hh > L]
+    real_t = collide(planning_shadow(x, y, hw, hh, W, H, Z3), clip(rect, W, H, Z3), L, Z3)
+    clip_box = clip(rect, W, H, Z3)
+    meets_t = [clip_box[2] - clip_box[0] > L, clip_box[3] - clip_box[1] > L]
+    tolerant_clipped = real_t == in_tolerant_notch(x, y, tolerant_notch(box, hw, hh, L), L, Z3)
+    # Wrong twins: the notch not narrowed (touching along x counted as a collision).
+    unnarrowed = collide(mine, rect, L, Z3) == in_tolerant_notch(x, y, notch_formula(box, hw, hh), L, Z3)
+    strict_y = real_t == in_notch(x, y, tolerant_notch(box, hw, hh, L), Z3)
     return [
+        Check("cspace.reduction_tolerant", sizes + thick + inside_t, tolerant),
+        Check("cspace.reduction_tolerant_clipped", sizes + thick + ws + reachable + meets + meets_t, tolerant_clipped),
+        Check("cspace.twin_tolerance_only_along_y", sizes + thick + inside_t, unnarrowed,
+              twin_of="cspace.reduction_tolerant"),
+        Check("cspace.twin_tolerance_only_along_x", sizes + thick + ws + reachable + meets + meets_t, strict_y,
+              twin_of="cspace.reduction_tolerant_clipped"),
         Check("cspace.reduction", sizes + inside, plain),
         Check("cspace.reduction_clipped", sizes + ws + reachable + meets, clipped),
         Check("cspace.twin_no_clearance", sizes + ws + reachable + meets, no_clear,

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import random
 import sys
 import time
 import traceback
@@ -165,10 +166,15 @@ def main(argv: list[str] | None = None) -> int:
                                      description="random real-coordinate worlds, run end to end")
     parser.add_argument("--seconds", type=float, default=600.0, help="time budget (default 600)")
     parser.add_argument("--worlds", type=int, default=None, help="a number of worlds instead of a time budget")
-    parser.add_argument("--seed", type=int, default=1, help="first world's seed (default 1)")
+    parser.add_argument("--seed", type=int, default=None,
+                        help="first world's seed (default: a fresh one, printed, so runs cover new worlds)")
     parser.add_argument("--out", type=Path, default=Path("soak-failures"),
                         help="where failing scenarios are written (default soak-failures/)")
     args = parser.parse_args(argv)
+    if args.seed is None:
+        args.seed = random.SystemRandom().randrange(10 ** 9)
+    print(f"soak: seeds from {args.seed}" + (f", {args.worlds} worlds" if args.worlds else
+                                              f", {args.seconds:g} s"), flush=True)
     began = time.monotonic()
 
     def progress(r: Report) -> None:

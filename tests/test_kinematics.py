@@ -235,6 +235,57 @@ def test_longer_segments_take_longer(profile, d1, d2):
     assert profile.segment_time(lo) <= profile.segment_time(hi)
 
 
+@st.composite
+def ranged_pairs(draw, max_stages: int = 3) -> list[tuple[float, float]]:
+    """Profiles anywhere in the physical range (kinematics.ACCELERATION,
+    VELOCITY), log-uniformly: from 1 mm/s and 1 mm/s^2 to 100 m/s and 100 g."""
+    a_lo, a_hi = kin.ACCELERATION
+    v_lo, v_hi = kin.VELOCITY
+    speeds = sorted({10 ** draw(st.floats(math.log10(v_lo), math.log10(v_hi)))
+                     for _ in range(draw(st.integers(1, max_stages)))})
+    return [(min(a_hi, max(a_lo, 10 ** draw(st.floats(math.log10(a_lo), math.log10(a_hi))))),
+             min(v_hi, max(v_lo, v))) for v in speeds]
+
+
+@settings(max_examples=150, deadline=None)
+@given(ranged_pairs(1), st.just(0.0) | st.floats(1e-12, 3e5))   # lengths of coordinates >= 0.5 mm apart are >= 1e-16
+def test_closed_forms_are_exact_over_the_whole_range(pairs, d):
+    """One stage over the whole range: the closed form of DESIGN.md §4, to
+    the last digits, and a time-symmetric, monotone, finite motion."""
+    (a, v), = pairs
+    profile = Profile.from_pairs(pairs)
+    expected = d / v + v / a if d >= v * v / a else 2.0 * math.sqrt(d / a)
+    total = profile.segment_time(d)
+    assert math.isfinite(total) and total == pytest.approx(expected, rel=1e-12, abs=1e-300)
+    times = [total * k / 16 for k in range(17)]
+    positions = [profile.distance_at(d, t) for t in times]
+    assert positions[0] == 0.0 and positions[-1] == d
+    assert all(b >= p for p, b in zip(positions, positions[1:]))
+    assert all(profile.distance_at(d, t) + profile.distance_at(d, total - t) == pytest.approx(d, abs=1e-9 * (1 + d))
+               for t in times)
+
+
+@settings(max_examples=40, deadline=None)
+@given(ranged_pairs(), st.floats(1.0, 3e4))
+def test_multistage_profiles_over_the_range_agree_with_integration(pairs, d):
+    profile = Profile.from_pairs(pairs)
+    found = mismatches(pairs, d, profile.segment_time(d), lambda t: profile.distance_at(d, t))
+    assert not found, found
+
+
+def test_the_issue_move_at_the_corners_of_the_range():
+    """565.7 mm: 1e308-sized profiles gave 2.0 s; inside the range the times are the closed forms."""
+    d = 565.7
+    assert Profile.from_pairs([(1.0, 1.0)]).segment_time(d) == pytest.approx(d / 1.0 + 1.0 / 1.0, rel=1e-15)
+    assert Profile.from_pairs([(1e6, 1e5)]).segment_time(d) == pytest.approx(2.0 * math.sqrt(d / 1e6), rel=1e-15)
+
+
+@pytest.mark.parametrize("pair", [(1e-308, 1e-308), (1e308, 1e308), (0.99, 100), (2000, 1e5 + 1), (10 ** 400, 5)])
+def test_profiles_outside_the_range_are_refused(pair):
+    with pytest.raises(ProfileError, match="must be between"):
+        Profile.from_pairs([pair])
+
+
 def test_zero_length_segment_takes_no_time():
     profile = Profile.from_pairs([(1000, 100)])
     assert profile.segment_time(0.0) == 0.0

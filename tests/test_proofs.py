@@ -78,6 +78,24 @@ def test_view_boxes_are_the_lemmas_boxes(data):
         assert overlap == (lo < cx < hi and cy > val)
 
 
+@settings(max_examples=200, deadline=None)
+@given(st.data())
+def test_view_notches_are_the_tolerant_lemmas(data):
+    """cspace.reduction_tolerant is about the code: a standing obstacle's part
+    of the view is tolerant_notch of its virtual box, and the view's point
+    test is in_tolerant_notch with L = tolerance.LENGTH."""
+    ws = data.draw(workspaces())
+    m = data.draw(modules(ws, "m"))
+    ob = data.draw(modules(ws, "o"))
+    v = view(ws, m, [Obstacle(ob, Stand(ob.at))])
+    box = virtual_box(v.frame, ws, ob, ob.at)
+    lo, hi, val = cspace.tolerant_notch(box, v.hw, v.hh, LENGTH)
+    (mid, ((piece,),)), = v.parts
+    assert mid == "o" and piece == (lo, hi, val, val)
+    cx, cy = v.centre(m.at)
+    assert v.point_free(m.at) == (not cspace.in_tolerant_notch(cx, cy, (lo, hi, val), LENGTH))
+
+
 # --- lemma 2: frames ------------------------------------------------------------
 
 def test_proof_reads_the_codes_matrices():

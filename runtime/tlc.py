@@ -12,12 +12,23 @@ the name of the violated invariant or property (TLC does not name a violated
 temporal property, so the configuration's PROPERTY list supplies it),
 distinct states and depth.
 
-``spec/models.json`` records, per configuration, the expected result and the
-exact distinct-state count and depth (the models are deterministic; models
-whose run stops at a violation use one worker so that the count at the stop
-is too). ``python -m tether.runtime.tlc [--only NAME] [--fast] spec/models.json``
+``spec/models.json`` records, per configuration, the expected result and,
+in its ``"compared"`` field, which figures a run must reproduce: only those
+TLC makes deterministic (:func:`nondeterminism` says why the others are
+not). The verdict is always compared. Distinct states are compared for a
+complete search (``"ok"``: the reachable set does not depend on the workers)
+and for an invariant violation or deadlock found by one worker (breadth-first
+to the first violation visits the same states in the same order). The depth
+is compared only with one worker: it is the deepest level of TLC's search
+tree, and with several workers a state's level is one more than that of
+whichever predecessor a worker expanded first, which is a race (TLC 2.15's
+Worker.writeState). A temporal property violation is compared by verdict
+alone: TLC checks liveness at wall-clock intervals during the search, so how
+far the search has got when it reports one depends on machine load.
+``python -m tether.runtime.tlc [--only NAME] [--fast] spec/models.json``
 runs them, prints a table and exits 1 on any difference; ``--record`` writes
-the measured numbers back instead of comparing them.
+the measured compared figures (and the field, defaulting to every figure
+that can be deterministic) back instead of comparing them.
 
 Only the standard library is used: this module must run before anything else
 is installed.
@@ -27,6 +38,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import dataclasses
 import importlib.resources
 import json
 import os
@@ -66,6 +78,9 @@ _INVARIANT = re.compile(r"^Error: Invariant (\S+) is violated")
 _ACTION_PROPERTY = re.compile(r"^Error: Action property (.+) is violated")
 _STATES = re.compile(r"^([\d,]+) states generated, ([\d,]+) distinct states found")
 _DEPTH = re.compile(r"^The depth of the complete state graph search is (\d+)")
+
+# The figures a record can compare, in the order they are written and shown.
+FIGURES = ("result", "distinct_states", "depth")
 
 
 class TLCError(TetherError):
@@ -108,6 +123,7 @@ class Model:
     fast: bool
     workers: int
     args: tuple[str, ...]
+    compared: tuple[str, ...] = ("result",)  # which of FIGURES a run must reproduce
 
 
 # --------------------------------------------------------------------------
@@ -294,29 +310,102 @@ def _stream(command: list[str], cwd: Path, progress: TextIO | None) -> tuple[str
 # --------------------------------------------------------------------------
 
 
-def load_models(path: Path | str) -> list[Model]:
-    """The configurations recorded in models.json (paths relative to it)."""
+def load_models(path: Path | str, *, recording: bool = False) -> list[Model]:
+    """The configurations recorded in models.json (paths relative to it).
+
+    Every entry must say in ``"compared"`` which figures a run reproduces, and
+    may list only figures TLC makes deterministic for it: a record that asks
+    for the state count of a liveness violation would fail at random, so it is
+    refused here rather than at some run under load. ``recording``: an entry
+    without the field gets every figure that can be deterministic, and the
+    figures' values may be missing (``--record`` is about to measure them).
+    """
     path = Path(path)
     try:
         doc = json.loads(path.read_text(encoding="utf-8"))
     except (OSError, ValueError) as exc:
         raise TLCError(f"cannot read {path}: {exc}") from exc
     base = path.parent
-    models = []
-    for entry in doc["models"]:
-        models.append(Model(
-            name=entry["name"],
-            module=base / entry["module"],
-            cfg=base / entry["cfg"],
-            expected=entry["expected"],
-            distinct_states=entry.get("distinct_states"),
-            depth=entry.get("depth"),
-            seconds=entry.get("seconds"),
-            fast=bool(entry.get("fast", False)),
-            workers=int(entry.get("workers", 2)),
-            args=tuple(entry.get("args", ())),
-        ))
-    return models
+    return [_model(entry, base, recording) for entry in doc["models"]]
+
+
+def _model(entry: dict, base: Path, recording: bool) -> Model:
+    model = Model(
+        name=entry["name"],
+        module=base / entry["module"],
+        cfg=base / entry["cfg"],
+        expected=entry["expected"],
+        distinct_states=entry.get("distinct_states"),
+        depth=entry.get("depth"),
+        seconds=entry.get("seconds"),
+        fast=bool(entry.get("fast", False)),
+        workers=int(entry.get("workers", 2)),
+        args=tuple(entry.get("args", ())),
+    )
+    cfg_text = _read_cfg(model)
+    if "compared" in entry:
+        compared = tuple(entry["compared"])
+    elif recording:
+        compared = deterministic_figures(model, cfg_text)
+    else:
+        raise TLCError(f'{model.name}: no "compared" field; say which of {", ".join(FIGURES)} a run must '
+                       f"reproduce (deterministic here: {', '.join(deterministic_figures(model, cfg_text))})")
+    model = dataclasses.replace(model, compared=compared)
+    check_compared(model, cfg_text, values=not recording)
+    return model
+
+
+def _read_cfg(model: Model) -> str:
+    try:
+        return model.cfg.read_text(encoding="utf-8")
+    except OSError as exc:
+        raise TLCError(f"{model.name}: cannot read its configuration: {exc}") from exc
+
+
+def nondeterminism(figure: str, model: Model, cfg_text: str) -> str | None:
+    """Why ``figure`` of a run of ``model`` can differ between runs (None: it cannot).
+
+    ``cfg_text`` tells an invariant violation (found breadth-first, where the
+    search stops) from a temporal one (found by a liveness check).
+    """
+    if figure == "result":
+        return None
+    safety = model.expected == "deadlock" or model.expected in cfg_invariants(cfg_text)
+    if model.expected != "ok" and not safety:
+        return ("TLC checks temporal properties at wall-clock intervals during the search, so the figures "
+                "at a temporal property violation depend on machine load")
+    if figure == "distinct_states" and model.expected != "ok" and model.workers != 1:
+        return (f"with {model.workers} workers the states found when the search stops at a violation "
+                "depend on how the workers interleave (use one worker)")
+    if figure == "depth" and model.workers != 1:
+        return (f"with {model.workers} workers a state's level is set by whichever predecessor a worker "
+                "expanded first, so the deepest level is a race (use one worker)")
+    return None
+
+
+def deterministic_figures(model: Model, cfg_text: str) -> tuple[str, ...]:
+    """Every figure of FIGURES that a run of ``model`` reproduces exactly."""
+    return tuple(f for f in FIGURES if nondeterminism(f, model, cfg_text) is None)
+
+
+def check_compared(model: Model, cfg_text: str, *, values: bool = True) -> None:
+    """Refuse a record that compares what cannot be compared (a TLCError that says why).
+
+    ``values``: each compared figure must also have a recorded value.
+    """
+    unknown = [f for f in model.compared if f not in FIGURES]
+    if unknown:
+        raise TLCError(f"{model.name}: unknown figure(s) {', '.join(unknown)} in \"compared\" "
+                       f"(known: {', '.join(FIGURES)})")
+    if "result" not in model.compared:
+        raise TLCError(f'{model.name}: "compared" must include "result" (the verdict is the check)')
+    for figure in model.compared:
+        reason = nondeterminism(figure, model, cfg_text)
+        if reason is not None:
+            raise TLCError(f"{model.name}: cannot compare {figure}: {reason}; "
+                           f"compare only {', '.join(deterministic_figures(model, cfg_text))}")
+        if values and figure != "result" and not isinstance(getattr(model, figure), int):
+            raise TLCError(f"{model.name}: compares {figure} but records no number for it (run --record)")
 
 
 def run_model(model: Model, progress: TextIO | None = sys.stderr) -> TLCResult:
@@ -324,27 +413,44 @@ def run_model(model: Model, progress: TextIO | None = sys.stderr) -> TLCResult:
 
 
 def differences(model: Model, got: TLCResult) -> list[str]:
-    """How a run differs from its record (empty: as expected)."""
+    """How a run differs from its record in the compared figures (empty: as expected)."""
     diffs = []
     if got.result != model.expected:
         diffs.append(f"result {got.result!r}, expected {model.expected!r}")
-    if got.distinct_states != model.distinct_states:
+    if "distinct_states" in model.compared and got.distinct_states != model.distinct_states:
         diffs.append(f"{got.distinct_states} distinct states, expected {model.distinct_states}")
-    if got.depth != model.depth:
+    if "depth" in model.compared and got.depth != model.depth:
         diffs.append(f"depth {got.depth}, expected {model.depth}")
     return diffs
 
 
-def record(path: Path, results: dict[str, TLCResult]) -> None:
-    """Write measured states, depth and seconds back into models.json."""
+def record(path: Path, models: Sequence[Model], results: dict[str, TLCResult]) -> None:
+    """Write the compared figures, the "compared" field and seconds back into models.json.
+
+    A figure that is not compared is removed from the entry: a number in the
+    record that no run has to reproduce would read as if one did.
+    """
     doc = json.loads(path.read_text(encoding="utf-8"))
+    compared = {m.name: m.compared for m in models}
     for entry in doc["models"]:
         got = results.get(entry["name"])
-        if got is not None:
-            entry["distinct_states"] = got.distinct_states
-            entry["depth"] = got.depth
-            entry["seconds"] = got.seconds
+        if got is None:
+            continue
+        entry["compared"] = list(compared[entry["name"]])
+        for figure in FIGURES[1:]:
+            if figure in entry["compared"]:
+                entry[figure] = getattr(got, figure)
+            else:
+                entry.pop(figure, None)
+        entry["seconds"] = got.seconds
     path.write_text(json.dumps(doc, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+
+
+def _shown(model: Model, figure: str, got: TLCResult) -> str:
+    """A measured figure for the table, in parentheses when the record does not compare it."""
+    value = getattr(got, figure)
+    shown = "-" if value is None else str(value)
+    return shown if figure in model.compared or value is None else f"({shown})"
 
 
 def _table(rows: list[tuple[str, ...]]) -> str:
@@ -360,11 +466,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("models", type=Path, help="path of spec/models.json")
     parser.add_argument("--only", action="append", metavar="NAME", help="run only this configuration (repeatable)")
     parser.add_argument("--fast", action="store_true", help='run only the configurations marked "fast"')
-    parser.add_argument("--record", action="store_true", help="write the measured numbers into models.json")
+    parser.add_argument("--record", action="store_true",
+                        help='write the measured compared figures and "compared" into models.json')
     parser.add_argument("--quiet", action="store_true", help="do not echo TLC's progress")
     ns = parser.parse_args(argv)
     try:
-        models = load_models(ns.models)
+        models = load_models(ns.models, recording=ns.record)
         known = {m.name for m in models}
         for name in ns.only or ():
             if name not in known:
@@ -376,19 +483,22 @@ def main(argv: Sequence[str] | None = None) -> int:
         for model in chosen:
             print(f"== {model.name}: {model.module.name} with {model.cfg.name}", file=sys.stderr, flush=True)
             got = run_model(model, progress=None if ns.quiet else sys.stderr)
-            results[model.name] = got
-            diffs = [] if ns.record else differences(model, got)
-            if ns.record and got.result != model.expected:
-                diffs = [f"result {got.result!r}, expected {model.expected!r}"]
+            # --record measures the figures, but a wrong verdict is still a failure and is not recorded.
+            diffs = differences(dataclasses.replace(model, compared=("result",)) if ns.record else model, got)
+            if ns.record and not diffs:
+                results[model.name] = got
             failed = failed or bool(diffs)
-            rows.append((model.name, model.expected, got.result, str(got.distinct_states), str(got.depth),
-                         f"{got.seconds:.1f}", "; ".join(diffs) if diffs else "as recorded"))
+            rows.append((model.name, model.expected, got.result, _shown(model, "distinct_states", got),
+                         _shown(model, "depth", got), f"{got.seconds:.1f}",
+                         "; ".join(diffs) if diffs else "as recorded"))
     except TLCError as exc:
         print(f"tlc: {exc}", file=sys.stderr)
         return 2
     if ns.record:
-        record(ns.models, results)
+        record(ns.models, models, results)
     print(_table(rows))
+    if any(c.startswith("(") for row in rows[1:] for c in row[3:5]):
+        print("(n): measured, not compared (TLC does not make it deterministic for that configuration)")
     return 1 if failed else 0
 
 

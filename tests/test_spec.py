@@ -3,7 +3,10 @@
 The configurations marked "fast" in spec/models.json run here: the one that
 must pass reproduces its recorded distinct states and depth exactly, the
 *Bug one must be caught with the recorded violation. The parser is tested
-on output captured from TLC 2.15 runs of these models.
+on output captured from TLC 2.15 runs of these models, and the comparison
+on parsed results: it looks only at the figures a record compares, and a
+record may compare only figures TLC makes deterministic (never the states
+at a temporal property violation, which depend on machine load).
 """
 
 from __future__ import annotations
@@ -95,10 +98,15 @@ def test_models_json_is_complete() -> None:
     models = tlc.load_models(MODELS)
     names = [m.name for m in models]
     assert len(names) == len(set(names))
-    for m in models:
+    for m, entry in zip(models, doc["models"]):
         assert m.module.is_file() and m.cfg.is_file(), m.name
         assert "SYMMETRY" not in m.cfg.read_text(encoding="utf-8"), m.name
-        assert isinstance(m.distinct_states, int) and m.distinct_states > 0, m.name
+        assert "compared" in entry, m.name
+        # What is compared is recorded, what is not compared is not: no number that no run must reproduce.
+        for figure in ("distinct_states", "depth"):
+            assert (figure in entry) == (figure in m.compared), (m.name, figure)
+        if "distinct_states" in m.compared:
+            assert isinstance(m.distinct_states, int) and m.distinct_states > 0, m.name
         assert m.seconds is not None, m.name
     ok = [m for m in models if m.expected == "ok"]
     assert len(ok) >= 3
@@ -107,11 +115,106 @@ def test_models_json_is_complete() -> None:
     assert any(m.cfg.name.endswith("Bug.cfg") and m.expected != "ok" for m in fast)
     assert any(m.expected.startswith("Debug") for m in models)
     assert all("description" in e for e in doc["models"])
+    assert all(m.compared == ("result", "distinct_states", "depth") for m in ok), "ok runs are deterministic"
+    fair_debug = next(m for m in models if m.name == "MCFairDebug")
+    assert fair_debug.compared == ("result",)  # a liveness violation: the verdict only
 
 
 def test_load_models_reports_unreadable_file(tmp_path: Path) -> None:
     with pytest.raises(tlc.TLCError):
         tlc.load_models(tmp_path / "missing.json")
+
+
+def _write_record(tmp_path: Path, name: str, **changes) -> Path:
+    """models.json holding only the entry ``name``, with ``changes`` (None: field removed), paths absolute."""
+    doc = json.loads(MODELS.read_text(encoding="utf-8"))
+    entry = next(e for e in doc["models"] if e["name"] == name)
+    entry.update(module=str(SPEC / entry["module"]), cfg=str(SPEC / entry["cfg"]))
+    for key, value in changes.items():
+        if value is None:
+            entry.pop(key, None)
+        else:
+            entry[key] = value
+    path = tmp_path / "models.json"
+    path.write_text(json.dumps({"models": [entry]}), encoding="utf-8")
+    return path
+
+
+@pytest.mark.parametrize(
+    ("name", "changes", "match"),
+    [
+        # The states at a liveness violation depend on when TLC's wall-clock liveness check ran.
+        ("MCFairDebug", {"compared": ["result", "distinct_states"], "distinct_states": 125}, "temporal"),
+        ("MCFairDebug", {"compared": ["result", "depth"], "depth": 9}, "temporal"),
+        # With two workers the states found when a violation stops the search are a race.
+        ("MC2Bug", {"workers": 2}, "2 workers"),
+        # With two workers even a complete search's depth is a race.
+        ("MC2", {"workers": 2}, "2 workers.*depth|depth.*2 workers"),
+        ("MC2", {"compared": ["distinct_states"]}, '"result"'),
+        ("MC2", {"compared": ["result", "diameter"]}, "diameter"),
+        ("MC2", {"compared": None}, '"compared"'),
+        ("MC2", {"depth": None}, "no number"),
+    ],
+)
+def test_record_comparing_a_nondeterministic_figure_is_refused(
+    tmp_path: Path, name: str, changes: dict, match: str
+) -> None:
+    with pytest.raises(tlc.TLCError, match=match):
+        tlc.load_models(_write_record(tmp_path, name, **changes))
+
+
+def test_two_workers_may_compare_the_states_of_a_complete_search(tmp_path: Path) -> None:
+    [model] = tlc.load_models(_write_record(tmp_path, "MC2", workers=2, compared=["result", "distinct_states"]))
+    assert model.compared == ("result", "distinct_states")
+
+
+def _model(name: str) -> tlc.Model:
+    return next(m for m in tlc.load_models(MODELS) if m.name == name)
+
+
+def test_liveness_violation_is_compared_by_verdict_only() -> None:
+    debug = _model("MCFairDebug")
+    # The count TLC reported once under load (99) and at low load (125) both match the record.
+    for count in (125, 99):
+        got = tlc.parse_output(TEMPORAL_OUTPUT.replace("125 distinct", f"{count} distinct"), 13,
+                               properties=("DebugServedProp",))
+        assert got.distinct_states == count
+        assert tlc.differences(debug, got) == []
+    # A different violated property, or none, is still caught.
+    other = tlc.parse_output(TEMPORAL_OUTPUT, 13, properties=("ServedProp",))
+    assert tlc.differences(debug, other) == ["result 'ServedProp', expected 'DebugServedProp'"]
+    assert tlc.differences(debug, tlc.parse_output(OK_OUTPUT, 0)) != []
+
+
+def test_invariant_violation_on_one_worker_compares_states_and_depth() -> None:
+    bug = _model("MC2Bug")
+    got = tlc.parse_output(INVARIANT_OUTPUT.replace("67 distinct", "63 distinct"), 12)
+    assert tlc.differences(bug, got) == []
+    assert tlc.differences(bug, tlc.parse_output(INVARIANT_OUTPUT, 12)) == ["67 distinct states, expected 63"]
+    deeper = INVARIANT_OUTPUT.replace("67 distinct", "63 distinct").replace("is 6.", "is 7.")
+    assert tlc.differences(bug, tlc.parse_output(deeper, 12)) == ["depth 7, expected 6"]
+
+
+def test_record_writes_the_compared_figures_and_the_field(tmp_path: Path) -> None:
+    path = _write_record(tmp_path, "MCFairDebug", compared=None, distinct_states=125, depth=9)
+    models = tlc.load_models(path, recording=True)  # no "compared": every figure that can be deterministic
+    assert models[0].compared == ("result",)
+    got = tlc.parse_output(TEMPORAL_OUTPUT, 13, properties=("DebugServedProp",), seconds=1.7)
+    tlc.record(path, models, {"MCFairDebug": got})
+    [entry] = json.loads(path.read_text(encoding="utf-8"))["models"]
+    assert entry["compared"] == ["result"] and entry["seconds"] == 1.7
+    assert "distinct_states" not in entry and "depth" not in entry
+    tlc.load_models(path)  # and the record it wrote is accepted
+
+
+def test_record_fills_in_a_new_entry(tmp_path: Path) -> None:
+    path = _write_record(tmp_path, "MC2Bug", compared=None, distinct_states=None, depth=None)
+    with pytest.raises(tlc.TLCError, match='"compared"'):
+        tlc.load_models(path)
+    models = tlc.load_models(path, recording=True)
+    tlc.record(path, models, {"MC2Bug": tlc.parse_output(INVARIANT_OUTPUT, 12, seconds=1.5)})
+    [model] = tlc.load_models(path)
+    assert (model.compared, model.distinct_states, model.depth) == (("result", "distinct_states", "depth"), 67, 6)
 
 
 # --------------------------------------------------------------------------

@@ -92,7 +92,7 @@ def world(src: Source, modules: tuple[int, int] = (3, 8), requests: tuple[int, i
         width, height = number(src, 300.0, 3000.0), number(src, 300.0, 3000.0)
     clearance = src.choice((0.0, 0.0, 2.0, 1e-9, number(src, 0.0, 5.0)))
     doc = {"workspace": {"width": width, "height": height, "clearance": clearance},
-           "modules": [], "profile": src.choice(PROFILES), "requests": []}
+           "modules": [], "profile": src.choice(PROFILES) if src.chance(0.5) else _profile(src), "requests": []}
     wanted = src.integer(*modules)
     for _ in range(4 * wanted):
         if len(doc["modules"]) >= wanted:
@@ -104,6 +104,15 @@ def world(src: Source, modules: tuple[int, int] = (3, 8), requests: tuple[int, i
     for _ in range(src.integer(*requests)):
         doc["requests"].append(_request(src, doc))
     return doc
+
+
+def _profile(src: Source) -> list[list[float]]:
+    """1 to 3 stages of real numbers: 200 to 20000 mm/s^2, up to 2 m/s."""
+    pairs, v = [], 0.0
+    for _ in range(src.integer(1, 3)):
+        v += number(src, 50.0, 700.0)
+        pairs.append([number(src, 200.0, 20000.0), v])
+    return pairs
 
 
 def _accepted(doc: dict) -> bool:

@@ -25,6 +25,7 @@ from typing import Protocol
 
 from tether.model.errors import TetherError
 from tether.model.kinematics import KinematicsError, Motion, Point, Profile
+from tether.model.tolerance import same_point
 from tether.runtime.clock import Clock
 
 
@@ -106,15 +107,13 @@ def _point(value: object, what: str) -> Point:
 class SimulatedController:
     """The kinematic simulator (paper §7) behind the Controller interface.
 
-    ``start_tolerance`` (mm) is how far a path's first point may be from the
-    module's position and still count as starting there: positions after a
-    stop are interpolated, so exact float equality would be too brittle.
+    A path's first point counts as the module's position when it is within
+    the one tolerance (tolerance.same_point): positions after a stop are
+    interpolated, so exact float equality would be too brittle.
     """
 
-    def __init__(self, initial_positions: Mapping[str, Sequence[float]], clock: Clock,
-                 start_tolerance: float = 1e-6) -> None:
+    def __init__(self, initial_positions: Mapping[str, Sequence[float]], clock: Clock) -> None:
         self._clock = clock
-        self._tolerance = start_tolerance
         self._rest: dict[str, Point] = {
             str(m): _point(p, f"initial position of {m!r}") for m, p in initial_positions.items()
         }
@@ -161,7 +160,7 @@ class SimulatedController:
             raise BadPathError(f"path for {module_id!r} is empty")
         points = tuple(_point(p, f"path point {i}") for i, p in enumerate(path_points))
         here = self._rest[module_id]
-        if math.dist(points[0], here) > self._tolerance:
+        if not same_point(points[0], here):
             raise BadPathError(f"path for {module_id!r} starts at {points[0]}, but the module is at {here}")
         return points
 

@@ -12,6 +12,7 @@ from tests.test_contour import CLEAR, placed_point, scene
 from tether.model.geometry import Obstacle, Stand, view
 from tether.model.kinematics import Profile
 from tether.model.planner import PlanStatus, plan
+from tether.model.tolerance import LENGTH
 from tether.model.world import Edge, Module, Workspace
 
 PROFILE = Profile.from_pairs([[2000, 400], [1000, 800]])
@@ -31,7 +32,7 @@ def densely(m, ws, path, regions, step=2.0) -> float:
             t = k / n
             at = (p[0] + t * (q[0] - p[0]), p[1] + t * (q[1] - p[1]))
             assert m.fits(ws, at) or min(ws.width - m.footprint(at).x1, m.footprint(at).x0,
-                                         ws.height - m.footprint(at).y1, m.footprint(at).y0) > -1e-6
+                                         ws.height - m.footprint(at).y1, m.footprint(at).y0) >= -LENGTH
             worst = max(worst, overlap_area(shadow_poly(m, ws, at), regions))
     return worst
 

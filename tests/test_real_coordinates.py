@@ -94,6 +94,8 @@ def test_touching_within_the_tolerance_is_not_a_collision():
             doc["requests"] = [{"process": "p", "module": "a", "to": [300.125, 200.75]},
                                {"process": "p", "module": "b", "to": [doc["modules"][1]["at"][0], 250.5]}]
             clean(doc)
+            run = simulate(load_scenario(doc))   # and both move: touching blocks nothing
+            assert {e.module for e in run.events if type(e).__name__ == "Complete"} == {"a", "b"}, (cable, hair)
 
 
 def test_overlapping_by_more_than_the_tolerance_is_refused():

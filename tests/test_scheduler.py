@@ -17,6 +17,7 @@ from tether.model.policy import advance
 from tether.model.scenario import first_overlap
 from tether.model.scheduler import (ModuleState, State, Status, complete_move, initial_state, leave_process,
                                     submit_request)
+from tether.model.tolerance import boxes_collide
 from tether.model.world import Edge, Module, Request, Scenario, Workspace
 
 PROFILE = Profile.from_pairs([[2000, 400], [1000, 800]])
@@ -41,8 +42,9 @@ def shadow(m: Module, at, ws: Workspace):
     return (max(x0, 0), max(y0, 0), min(x1, ws.width), min(y1, ws.height))
 
 
-def overlap(a, b, tol=1e-6) -> bool:
-    return min(a[2], b[2]) - max(a[0], b[0]) > tol and min(a[3], b[3]) - max(a[1], b[1]) > tol
+def overlap(a, b) -> bool:
+    """The one rule (tolerance.py): more than LENGTH deep in both directions."""
+    return boxes_collide(a, b)
 
 
 def positions(state: State, t: float) -> dict:

@@ -266,3 +266,18 @@ def test_displacement_is_the_nearest_reachable_place(sc, data):
     if not geo.plan(p.id, p.at, p.at, fixed).found:
         want = None   # the module itself stands in collision: nowhere to go
     assert geo.displacement(p.id, p.at, placements, clear, fixed) == want
+
+
+def test_a_sweep_whose_clearance_pokes_past_the_edge_reaches_past_the_clipped_hull():
+    """Found by Hypothesis: o's grown footprint pokes 2 mm past the west edge
+    at its start; the shadows on its way still reach past the line between
+    the clipped end shadows' corners, and p, retracting along its cable,
+    crosses them (area about 1 mm^2). The oracle sweeps unclipped shadows
+    and clips the hull, as the kernel does."""
+    ws = Workspace(200.0, 347.0, 2.0)
+    p = Module("p", (80.0, 10.0), Edge.SOUTH, (40.0, 5.0))
+    o = Module("o0", (10.0, 10.0), Edge.NORTH, (5.0, 342.0))
+    ob = Obstacle(o, Sweep(((5.0, 342.0), (150.0, 5.0))))
+    area = swept_region(p, ws, (40.0, 5.0), (40.0, 135.0)).intersection(obstacle_region(ob, ws)).area
+    assert area > 0.5
+    assert view(ws, p, [ob]).hits([(40.0, 5.0), (40.0, 135.0)]) == ("o0",)

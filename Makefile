@@ -48,6 +48,7 @@ bench: $(STAMP)
 	$(PY) bench/kinematics.py
 	$(PY) bench/plan.py
 	$(PY) bench/schedule.py
+	$(PY) bench/long_run.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info

@@ -28,6 +28,7 @@ import tether.model.commitment as commitment  # noqa: E402
 import tether.model.policy as policy  # noqa: E402
 from tether.model.scenario import load_scenario  # noqa: E402
 from tether.runtime import demo  # noqa: E402
+from tether.model.engine import Settings  # noqa: E402
 from tether.runtime.schedule import simulate  # noqa: E402
 
 RESULTS = os.path.join(os.path.dirname(__file__), "results")
@@ -129,7 +130,7 @@ def pibt_peer(rows) -> list[str]:
 
 def throughput(scenario, choose=None) -> tuple[float, int]:
     """makespan / lower bound, and how many requests never got served."""
-    s = demo.summarise(scenario, simulate(scenario, choose=choose))
+    s = demo.summarise(scenario, simulate(scenario, Settings(choose=choose)))
     return s["makespan"] / s["lower_bound"], s["waiting"]
 
 
@@ -142,7 +143,7 @@ def in_order(policy: dict) -> list[str]:
     out = ["  the policy against the same serving each module's requests in order (window 1):"]
     rows = []
     for seed, (scenario, a) in policy.items():
-        b = demo.summarise(scenario, simulate(scenario, window=1), any_order=True)
+        b = demo.summarise(scenario, simulate(scenario, Settings(window=1)), any_order=True)
         rows.append((a["makespan"], b["makespan"], a["makespan"] / a["lower_bound"], b["makespan"] / b["lower_bound"],
                      a["makespan"] / a["any_order_bound"], b["makespan"] / b["any_order_bound"]))
         out.append(f"    seed {seed:>2}: makespan {a['makespan']:6.2f} s against {b['makespan']:6.2f} s "
@@ -193,7 +194,7 @@ def overlap(policy: dict) -> list[str]:
 def _ablated(job: tuple[int, dict]) -> tuple[float, float, int]:
     seed, tuning = job
     scenario = demo.demo_scenario(240, seed, owning=False)
-    s = demo.summarise(scenario, simulate(scenario, **tuning))
+    s = demo.summarise(scenario, simulate(scenario, Settings(**tuning)))
     return s["makespan"], s["makespan"] / s["lower_bound"], s["waiting"]
 
 
@@ -232,8 +233,8 @@ def main() -> None:
                 if type(e).__name__ == "Commit":
                     commits.setdefault(e.request, []).append(e)
             cascades += sum(1 for v in commits.values() if len(v) > 1)
-            runs_done += sum(1 for e in run.state.requests.values() if e.status.value == "done")
-            total += len(run.state.requests)
+            runs_done += sum(1 for e in run.requests.values() if e.status.value == "done")
+            total += len(run.requests)
         rows.append((n, pct(samples, 50), pct(samples, 99)))
         lines.append(f"{n:>5} {len(samples):>9} {pct(samples, 50) * 1e3:>8.3f} {pct(samples, 99) * 1e3:>8.3f} "
                      f"{max(samples) * 1e3:>8.3f} {len(fresh):>7} {pct(fresh, 50) * 1e3:>9.3f} "

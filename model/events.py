@@ -94,6 +94,30 @@ class Notify:
 
 
 @dataclass(frozen=True, slots=True)
+class Cancel:
+    """A request withdrawn before it was committed: by its process, or
+    because the process left (spec: CancelRequest, LeaveProcess)."""
+
+    t: float
+    request: str
+    process: str
+
+    def to_json(self) -> dict:
+        return {"t": self.t, "action": "Cancel", "request": self.request, "process": self.process}
+
+
+@dataclass(frozen=True, slots=True)
+class Leave:
+    """A process left (its session ended or its lease expired; spec: LeaveProcess)."""
+
+    t: float
+    process: str
+
+    def to_json(self) -> dict:
+        return {"t": self.t, "action": "Leave", "process": self.process}
+
+
+@dataclass(frozen=True, slots=True)
 class Quiesce:
     t: float
     waiting: tuple[tuple[str, str], ...]   # (request, what it waits for)
@@ -103,4 +127,4 @@ class Quiesce:
                 "waiting": [{"request": r, "reason": why} for r, why in self.waiting]}
 
 
-Event = Submit | Reject | Commit | Start | Complete | Notify | Quiesce
+Event = Submit | Reject | Commit | Start | Complete | Notify | Cancel | Leave | Quiesce

@@ -26,7 +26,7 @@ the conformance tests can compare the model's choices with the spec's.
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 from tether.model.commitment import Blocked, find_commitment
@@ -34,7 +34,7 @@ from tether.model.errors import InternalError
 from tether.model.events import Event
 from tether.model.kinematics import path_time
 from tether.model.planning import Geometry
-from tether.model.scheduler import (Commitment, Entry, Execute, Perspective, State, Step, commit_move,
+from tether.model.scheduler import (Commitment, Entry, Execute, Perspective, State, Status, Step, commit_move,
                                     note_waiting, passed_over, placements, reject_request, start_move)
 
 PATIENCE = 10             # how often a module's oldest committable request may be passed over
@@ -65,38 +65,73 @@ def _rivals(geo: Geometry, e: Entry, q: Entry) -> bool:
 
 
 class Clashes:
-    """contention() for many requests of one queue, kept across cycles.
+    """contention() for the requests of the queues, kept across cycles.
 
     Which requests' destinations clash depends on nothing but the
-    destinations, so each request is compared with the others once, when it
-    is first seen, not at every cycle (a pure function's cache, like the
-    geometry's memo). ``count`` equals :func:`contention`."""
+    destinations, so each queued request is compared with the other
+    modules' once, when it is first seen, not at every cycle (a pure
+    function's cache, like the geometry's memo). What is new and what has
+    gone is found by differences of key sets, so a cycle does not walk every
+    request; a request no longer queued (committed, or gone) stops counting.
+    ``count`` equals :func:`contention` over the queued requests."""
 
     def __init__(self) -> None:
-        self.pairs: dict[str, set[str]] = {}
-        self.known: dict[str, Entry] = {}
+        self.pairs: dict[str, set[str]] = {}                 # rid -> its rivals' ids
+        self.by_module: dict[str, dict[str, Entry]] = {}     # the indexed requests, per module
+        self.seen: set[str] = set()                          # every id looked at, queued or not
 
-    def update(self, geo: Geometry, queued: list[Entry]) -> set[str]:
-        """Index the requests of ``queued`` not seen yet; forget those that
-        left the queue. The ids queued now."""
-        ids = {e.id for e in queued}
-        for rid in [r for r in self.known if r not in ids]:
-            del self.known[rid]
-            for other in self.pairs.pop(rid):
-                self.pairs.get(other, set()).discard(rid)
-        for e in queued:
-            if e.id in self.known:
+    def update(self, geo: Geometry, requests: Mapping[str, Entry]) -> Mapping[str, Entry]:
+        """Index the queued requests not seen yet; forget those gone from
+        ``requests``. Returns ``requests``, for :meth:`count`.
+
+        New requests are the newest keys (a dict keeps insertion order and
+        the scheduler adds requests at its end), so they are read off its
+        tail; only when the counts do not add up (a request left without
+        :meth:`forget`) are the key sets compared whole."""
+        fresh = []
+        for rid in reversed(requests):
+            if rid in self.seen:
+                break
+            fresh.append(rid)
+        if len(self.seen) + len(fresh) != len(requests):
+            self.forget(self.seen - requests.keys())
+            fresh = list(requests.keys() - self.seen)
+        for rid in reversed(fresh):
+            self.seen.add(rid)
+            e = requests[rid]
+            if e.status is not Status.QUEUED:
                 continue
-            mine = self.pairs[e.id] = set()
-            for q in self.known.values():
-                if _rivals(geo, e, q):
-                    mine.add(q.id)
-                    self.pairs[q.id].add(e.id)
-            self.known[e.id] = e
-        return ids
+            mine = self.pairs[rid] = set()
+            for mid, group in self.by_module.items():
+                if mid == e.module:
+                    continue
+                for q in group.values():
+                    if _rivals(geo, e, q):
+                        mine.add(q.id)
+                        self.pairs[q.id].add(rid)
+            self.by_module.setdefault(e.module, {})[rid] = e
+        return requests
 
-    def count(self, entry: Entry, ids: set[str]) -> int:
-        return sum(1 for r in self.pairs.get(entry.id, ()) if r in ids)
+    def forget(self, ids) -> None:
+        """Requests that left the state (the engine retires them)."""
+        for rid in list(ids):
+            if rid not in self.seen:
+                continue
+            self.seen.discard(rid)
+            for other in self.pairs.pop(rid, ()):
+                self.pairs[other].discard(rid)
+            for group in self.by_module.values():
+                group.pop(rid, None)
+
+    def count(self, entry: Entry, requests: Mapping[str, Entry]) -> int:
+        return sum(1 for r in self.pairs.get(entry.id, ()) if requests[r].status is Status.QUEUED)
+
+
+def retired(memo: dict, ids) -> None:
+    """Tell the policy's part of a caller's memo that requests left the state."""
+    clashes = memo.get(_CLASHES)
+    if clashes is not None:
+        clashes.forget(ids)
 
 
 _CLASHES = "policy clashes"   # the policy's part of the caller's memo
@@ -182,11 +217,11 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         if first is not None:
             state = take(start_move(state, first, True, now))
             continue
-        state, queued, options = _committable(state, geo, now, memo, window)
+        state, options = _committable(state, geo, now, memo, window)
         if not options:
             break
-        ids = clashes.update(geo, queued) if weight else set()
-        picks = [_pick(state, opts, lambda e: clashes.count(e, ids), window, patience, weight)
+        index = clashes.update(geo, state.requests) if weight else {}
+        picks = [_pick(state, opts, lambda e: clashes.count(e, index), window, patience, weight)
                  for opts in options.values()]
         if choose is None:
             e, c = next((p for p in picks if p[1].start_now), picks[0])
@@ -203,31 +238,34 @@ Choice = tuple[Entry, Commitment]
 
 
 def _committable(state: State, geo: Geometry, now: float, memo: dict | None,
-                 window: int) -> tuple[State, list[Entry], dict[str, list[Choice]]]:
-    """The queued requests and, per module, those that can be committed now,
-    oldest first, up to its first ``window`` that can start now; what the
-    others wait for is noted on them."""
+                 window: int) -> tuple[State, dict[str, list[Choice]]]:
+    """Per idle module, those requests of its serviceable
+    queue that can be committed now, oldest first, up to its first
+    ``window`` that can start now (modules ordered by their oldest such
+    request); what the others found they wait for is noted on them. Busy
+    modules and queues that may not be serviced are passed over without a
+    look at their requests: what those wait for is derived
+    (State.waiting_reason), so a cycle costs what the idle modules' windows
+    cost, not the length of every queue."""
     out: dict[str, list[Choice]] = {}
-    starting: dict[str, int] = {}
-    queued = state.queued()
-    for e in queued:
-        if state.units[e.module].move is not None:
-            state = note_waiting(state, e.id, f"module {e.module} is busy", (e.module,))
+    notes: dict[str, tuple[str, tuple[str, ...]]] = {}
+    for mid, u in state.units.items():
+        if u.move is not None:
             continue
-        if e.id not in state.serviceable(e.module):
-            owner = state.units[e.module].owner
-            state = note_waiting(state, e.id, f"module {e.module} is owned by {owner}", (f"owner {owner}",))
-            continue
-        if starting.get(e.module, 0) >= window:   # this module's choice is made
-            continue
-        c = find_commitment(state, geo, e.id, now, memo)
-        if isinstance(c, Blocked):
-            state = note_waiting(state, e.id, c.reason, c.blockers)
-            continue
-        out.setdefault(e.module, []).append((e, c))
-        if c.start_now:
-            starting[e.module] = starting.get(e.module, 0) + 1
-    return state, queued, out
+        starting = 0
+        for rid in state.serviceable(mid):
+            if starting >= window:   # this module's choice is made
+                break
+            e = state.requests[rid]
+            c = find_commitment(state, geo, rid, now, memo)
+            if isinstance(c, Blocked):
+                notes[rid] = (c.reason, c.blockers)
+                continue
+            out.setdefault(mid, []).append((e, c))
+            if c.start_now:
+                starting += 1
+    ordered = dict(sorted(out.items(), key=lambda kv: kv[1][0][0].seq))
+    return note_waiting(state, notes), ordered
 
 
 def _pick(state: State, options: list[Choice], clashes: Callable[[Entry], int], window: int,

@@ -20,12 +20,12 @@ the same or lower precedence stand where they are.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
 from enum import Enum
 
 from tether.model.attributes import Attribute, parse_attributes
-from tether.model.events import Commit, Complete, Event, Notify, Reject, Start, Submit
+from tether.model.events import Cancel, Commit, Complete, Event, Leave, Notify, Reject, Start, Submit
 from tether.model.geometry import Placement, Stand, Sweep
 from tether.model.kinematics import Profile, path_time, position_at, remaining_path
 from tether.model.tolerance import same_point
@@ -39,6 +39,7 @@ class Status(str, Enum):
     MOVING = "moving"
     DONE = "done"
     REJECTED = "rejected"
+    CANCELLED = "cancelled"  # withdrawn before it was committed
 
 
 class ModuleState(str, Enum):
@@ -144,7 +145,21 @@ class State:
         return u.at
 
     def queued(self) -> list[Entry]:
-        return sorted((e for e in self.requests.values() if e.status is Status.QUEUED), key=lambda e: e.seq)
+        """Every queued request, oldest first (from the queues: O(queued))."""
+        return sorted((self.requests[r] for u in self.units.values() for q in (u.owner_queue, u.others_queue)
+                       for r in q), key=lambda e: e.seq)
+
+    def waiting_reason(self, entry: Entry) -> tuple[str, tuple[str, ...]]:
+        """What a queued request waits for, and the modules (or owner) in the
+        way. Derived where the module's state says it (busy with a move, owned
+        by another process), so it is never stale; else what its last
+        evaluation found."""
+        u = self.units.get(entry.module)
+        if u is not None and u.move is not None:
+            return f"module {u.id} is busy", (u.id,)
+        if u is not None and entry.id not in self.serviceable(u.id):
+            return f"module {u.id} is owned by {u.owner}", (f"owner {u.owner}",)
+        return entry.reason or "waiting", entry.blockers
 
 
 @dataclass(frozen=True, slots=True)
@@ -470,10 +485,10 @@ def complete_move(state: State, vid: str, now: float) -> Step:
         if e.has(Attribute.ACQUIRE) and e.process not in state.left:
             # The new owner's own requests for the module move to its owner queue.
             mine = tuple(r for r in u.others_queue if requests[r].process == e.process)
-            u = replace(u, owner=e.process, owner_queue=u.owner_queue + mine,
+            u = replace(u, owner=e.process, owner_queue=_by_seq(requests, u.owner_queue + mine),
                         others_queue=tuple(r for r in u.others_queue if r not in mine))
         elif e.has(Attribute.RELEASE) and u.owner == e.process:
-            u = replace(u, owner=None, others_queue=u.others_queue + u.owner_queue, owner_queue=())
+            u = replace(u, owner=None, others_queue=_by_seq(requests, u.others_queue + u.owner_queue), owner_queue=())
         requests[e.id] = replace(e, status=Status.DONE, reason=None, blockers=())
     units[mv.module] = u
     events.append(Complete(now, vid, mv.module, mv.path[-1], u.owner))
@@ -486,40 +501,85 @@ def complete_move(state: State, vid: str, now: float) -> Step:
     return Step(new, tuple(events))
 
 
+def cancel_request(state: State, rid: str, process: str, now: float) -> Step:
+    """A process withdraws one of its requests that is not yet committed
+    (environment): it leaves its queue, or the daemon's inbox. A committed
+    request cannot be withdrawn: its moves are part of the consistent
+    planning state that lets every committed move finish (§3.3); nor can
+    another process's request. spec: CancelRequest"""
+    e = state.requests.get(rid)
+    if e is None:
+        return disabled(state, f"no open request {rid}")
+    if process in state.left:
+        return disabled(state, f"process {process} has left")
+    if e.process != process:
+        return disabled(state, f"request {rid} is {e.process}'s, not {process}'s: only its process may cancel it")
+    if e.status in (Status.COMMITTED, Status.MOVING):
+        return disabled(state, f"request {rid} is {e.status.value}: a committed move cannot be cancelled, "
+                               "the consistent planning state relies on it (§3.3)")
+    if e.status not in (Status.PENDING, Status.QUEUED):
+        return disabled(state, f"request {rid} is {e.status.value} already")
+    return Step(_finish_request(state, e, Status.CANCELLED, f"cancelled by {process}"), (Cancel(now, rid, process),))
+
+
 def passed_over(state: State, rid: str) -> State:
     """Count that a younger request went first (the policy's ageing; not a spec action)."""
     e = state.requests[rid]
     return replace(state, requests={**state.requests, rid: replace(e, passed=e.passed + 1)})
 
 
-def note_waiting(state: State, rid: str, reason: str, blockers: tuple[str, ...]) -> State:
-    """Record what a queued request waits for (an explanation, not an action)."""
-    e = state.requests[rid]
-    if e.reason == reason and e.blockers == blockers:
-        return state
-    return replace(state, requests={**state.requests, rid: replace(e, reason=reason, blockers=blockers)})
+def note_waiting(state: State, notes: Mapping[str, tuple[str, tuple[str, ...]]]) -> State:
+    """Record what queued requests wait for, ``{rid: (reason, blockers)}``, in
+    one copy of the requests (an explanation, not an action)."""
+    changed = {rid: replace(state.requests[rid], reason=reason, blockers=blockers)
+               for rid, (reason, blockers) in notes.items()
+               if (state.requests[rid].reason, state.requests[rid].blockers) != (reason, blockers)}
+    return replace(state, requests={**state.requests, **changed}) if changed else state
+
+
+FINISHED = (Status.DONE, Status.REJECTED, Status.CANCELLED)
+
+
+def retire(state: State, candidates: Iterable[str]) -> tuple[State, tuple[Entry, ...]]:
+    """Finished requests (done, rejected, cancelled) among ``candidates``
+    leave the state, with the entries that left: the caller keeps them (the
+    trace, the journal). The state so holds only what is open, whatever the
+    length of the run, and the caller names what a step may have finished,
+    so no step scans every request. A finished request some planned move
+    still names (its own move done, a displacement of its cascade still
+    running) stays until that move is gone. Not a spec action: the spec
+    keeps every request, and no guard reads a finished one."""
+    named = {mv.request for mv in state.moves.values()}
+    gone = tuple(e for rid in dict.fromkeys(candidates) if (e := state.requests.get(rid)) is not None
+                 and e.status in FINISHED and rid not in named)
+    if not gone:
+        return state, ()
+    requests = dict(state.requests)
+    for e in gone:
+        del requests[e.id]
+    return replace(state, requests=requests), gone
 
 
 def leave_process(state: State, process: str, now: float) -> Step:
     """A process leaves (its session ends, or it dies): what it owned is
-    released; its requests not yet committed are withdrawn, and it may send
-    no more. Its planned moves still finish (the planning state stays
+    released; its requests not yet committed are withdrawn (a Leave event,
+    then a Cancel for each), and it may send no more. Its planned moves still finish (the planning state stays
     consistent), but an acquire among them no longer takes effect.
     spec: LeaveProcess"""
     if process in state.left:
         return disabled(state, f"process {process} has left already")
     units = dict(state.units)
     requests = dict(state.requests)
-    events: list[Event] = []
-    for rid, e in state.requests.items():
+    events: list[Event] = [Leave(now, process)]
+    for rid, e in sorted(state.requests.items(), key=lambda kv: kv[1].seq):
         if e.process == process and e.status in (Status.PENDING, Status.QUEUED):
-            requests[rid] = replace(e, status=Status.REJECTED, reason=f"process {process} left")
-            events.append(Reject(now, rid, f"process {process} left"))
+            requests[rid] = replace(e, status=Status.CANCELLED, reason=f"process {process} left")
+            events.append(Cancel(now, rid, process))
     for mid, u in state.units.items():
         oq = tuple(r for r in u.owner_queue if requests[r].status is Status.QUEUED)
         xq = tuple(r for r in u.others_queue if requests[r].status is Status.QUEUED)
         if u.owner == process:
-            units[mid] = replace(u, owner=None, owner_queue=(), others_queue=xq + oq)
+            units[mid] = replace(u, owner=None, owner_queue=(), others_queue=_by_seq(requests, xq + oq))
         else:
             units[mid] = replace(u, owner_queue=oq, others_queue=xq)
     new = replace(state, units=units, requests=requests, left=state.left | {process},
@@ -529,8 +589,17 @@ def leave_process(state: State, process: str, now: float) -> Step:
 
 # --- helpers -----------------------------------------------------------------
 
+def _by_seq(requests: Mapping[str, Entry], queue: tuple[str, ...]) -> tuple[str, ...]:
+    """A queue in the order its requests were sent (queues are sets in the
+    spec; kept in order, the policy reads each module's oldest first)."""
+    return tuple(sorted(queue, key=lambda r: requests[r].seq))
+
+
 def _without(queue: tuple[str, ...], rid: str) -> tuple[str, ...]:
-    return tuple(r for r in queue if r != rid)
+    if rid not in queue:
+        return queue
+    i = queue.index(rid)
+    return queue[:i] + queue[i + 1:]
 
 
 def _finish_request(state: State, e: Entry, status: Status, reason: str | None) -> State:

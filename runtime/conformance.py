@@ -31,7 +31,8 @@ from tether.model.attributes import Attribute, parse_attributes
 from tether.model.grid import Grid, GridGeometry
 from tether.model.kinematics import Profile
 from tether.model.policy import apply, enabled_actions
-from tether.model.scheduler import (Entry, Move, State, Status, Unit, complete_move, leave_process, ownership_order,
+from tether.model.scheduler import (Entry, Move, State, Status, Unit, cancel_request, complete_move, leave_process,
+                                    ownership_order,
                                     submit_request)
 from tether.model.world import Request
 from tether.model.errors import TetherError
@@ -187,7 +188,7 @@ def explore(name: str, progress=sys.stderr) -> Graph:
         (work / f"Conf{name}.tla").write_text(
             f"---- MODULE Conf{name} ----\nEXTENDS {name}\n"
             'ASSUME PrintT(<<"tether-constants", [width |-> Width, height |-> Height, cable |-> Cable, '
-            "request |-> Request, process |-> Process, leaving |-> Leaving]>>)\n====\n")
+            "request |-> Request, process |-> Process, leaving |-> Leaving, cancelling |-> Cancelling]>>)\n====\n")
         (work / f"Conf{name}.cfg").write_text("\n".join(keep) + "\nINVARIANT TypeOKInv\n")
         result = tlc.run_tlc(work / f"Conf{name}.tla", work / f"Conf{name}.cfg", workers=1,
                              args=["-deadlock", "-dump", "dot,actionlabels", str(work / "graph"), "-fp", "0"],
@@ -229,6 +230,7 @@ class Setting:
     grid: Grid
     requests: dict[str, Rec]
     processes: tuple[str, ...] = ()   # those that may leave (Leaving), else none
+    cancelling: bool = False          # processes may withdraw requests (Cancelling)
     geometry: GridGeometry = field(init=False)
 
     def __post_init__(self) -> None:
@@ -241,10 +243,11 @@ class Setting:
         grid = Grid(constants["width"], constants["height"], {str(m): cable[m - 1] for m in modules})
         requests = {r["id"]: r for r in constants["request"]}
         leaving = tuple(sorted(constants["process"])) if constants["leaving"] else ()
-        return Setting(modules, grid, requests, leaving)
+        return Setting(modules, grid, requests, leaving, bool(constants["cancelling"]))
 
 
-_STATUS = {"queued": Status.QUEUED, "done": Status.DONE, "rejected": Status.REJECTED}
+_STATUS = {"queued": Status.QUEUED, "done": Status.DONE, "rejected": Status.REJECTED,
+           "cancelled": Status.CANCELLED}
 
 
 def concretize(s: dict, setting: Setting) -> State:
@@ -375,6 +378,11 @@ def successors(state: State, setting: Setting) -> list[tuple[str, State]]:
         step = leave_process(state, p, 0.0)
         if step.enabled:
             out.append(("LeaveProcess", step.state))
+    if setting.cancelling:
+        for rid, e in sorted(state.requests.items()):
+            step = cancel_request(state, rid, e.process, 0.0)
+            if step.enabled:
+                out.append(("CancelRequest", step.state))
     return out
 
 

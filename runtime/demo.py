@@ -91,9 +91,9 @@ def summarise(scenario: Scenario, run: Run, any_order: bool = False) -> dict:
     bound for the same moves in the best order (a Held-Karp bound per
     module, about 30 ms each; None unless asked)."""
     profile: Profile = scenario.profile
-    st = run.state
+    requests = run.requests
     by_status = defaultdict(int)
-    for e in st.requests.values():
+    for e in requests.values():
         by_status[e.status.value] += 1
     commits = {e.move: e for e in run.events if isinstance(e, Commit)}
     per_request = defaultdict(list)
@@ -108,7 +108,7 @@ def summarise(scenario: Scenario, run: Run, any_order: bool = False) -> dict:
     visited: dict[str, list] = defaultdict(list)
     for e in run.events:
         if isinstance(e, Complete):
-            if st.requests[commits[e.move].request].module == e.module:
+            if requests[commits[e.move].request].module == e.module:
                 own[e.module] += path_time(profile, (last[e.module], e.at))
                 visited[e.module].append(e.at)
             last[e.module] = e.at
@@ -120,7 +120,7 @@ def summarise(scenario: Scenario, run: Run, any_order: bool = False) -> dict:
     if any_order:
         best_order = max((travel_bound(profile.segment_time, start[mid], pts) for mid, pts in visited.items()),
                          default=0.0)
-    return {"requests": len(st.requests), "done": by_status["done"], "rejected": by_status["rejected"],
+    return {"requests": len(requests), "done": by_status["done"], "rejected": by_status["rejected"],
             "waiting": by_status["queued"] + by_status["committed"] + by_status["moving"],
             "moves": len(commits), "displacements": sum(len(cs) - 1 for cs in cascades),
             "cascades": len(cascades), "deepest": max((len(cs) for cs in cascades), default=1),
@@ -167,7 +167,7 @@ def gantt(scenario: Scenario, run: Run, path: str) -> None:
     for e in run.events:
         if isinstance(e, Complete) and e.move in starts:
             c = commits[e.move]
-            req = run.state.requests[c.request]
+            req = run.requests[c.request]
             displaced = req.module != e.module
             y = ids.index(e.module)
             ax.barh(y, e.t - starts[e.move], left=starts[e.move], height=0.62,
@@ -234,9 +234,9 @@ def main(argv: list[str] | None = None) -> int:
     gantt(scenario, run, g)
     picture(scenario, run, p)
     print(f"  wrote {g} and {p}")
-    waiting = [e for e in run.state.requests.values() if e.status is Status.QUEUED]
+    waiting = [e for e in run.requests.values() if e.status is Status.QUEUED]
     for e in waiting[:5]:
-        print(f"  waiting: {e.id} ({e.process} -> {e.module}): {e.reason}")
+        print(f"  waiting: {e.id} ({e.process} -> {e.module}): {run.state.waiting_reason(e)[0]}")
     return 0
 
 

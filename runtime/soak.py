@@ -29,7 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tether.model.events import Quiesce, Reject
+from tether.model.events import Cancel, Quiesce, Reject
 from tether.model.scenario import scenario_from_json
 from tether.runtime.monitor import Monitor
 from tether.runtime.plan import plan_answer
@@ -101,9 +101,9 @@ def _run(doc: dict, out: Outcome) -> None:
         out.problems.append("the trace does not end with a Quiesce")
         return
     waiting = dict(last.waiting)
-    finished = {e.request for e in run.events if isinstance(e, Reject)}
-    finished |= {rid for rid, e in run.state.requests.items() if e.status.value == "done"}
-    for rid in run.state.requests:
+    finished = {e.request for e in run.events if isinstance(e, (Reject, Cancel))}
+    finished |= {rid for rid, e in run.requests.items() if e.status.value == "done"}
+    for rid in run.requests:
         if rid not in finished and not waiting.get(rid):
             out.problems.append(f"request {rid} is neither done, rejected nor waiting with a reason")
 

@@ -49,21 +49,21 @@ from typing import TextIO
 from tether.model.attributes import Attribute
 from tether.model.commitment import Blocked, find_commitment
 from tether.model.errors import TetherError
-from tether.model.events import Commit, Notify
+from tether.model.events import Cancel, Commit, Notify
 from tether.model.geometry import Stand
 from tether.model.kinematics import path_time, position_at
 from tether.model.planning import ContourGeometry
 from tether.model.policy import startable
-from tether.model.scenario import scenario_from_json
 from tether.model.tolerance import later, same_point, same_time
-from tether.model.scheduler import (MAX_SEGMENTS, WORLD, Commitment, Entry, Move, Perspective, State, Status,
-                                    commit_move, complete_move, displacement_refusal, initial_state,
-                                    own_path_refusal, placements, reject_request, start_move, submit_request)
+from tether.model.scheduler import (FINISHED, MAX_SEGMENTS, WORLD, Commitment, Entry, Move, Perspective, State,
+                                    Status, cancel_request, commit_move, complete_move, displacement_refusal,
+                                    initial_state, leave_process, own_path_refusal, placements, reject_request,
+                                    start_move, submit_request)
 from tether.model.world import Point, Request, Scenario
 
 SAMPLE = 0.005       # s of trace time between collision samples
 
-ACTIONS = ("Submit", "Reject", "Commit", "Start", "Complete", "Notify", "Quiesce")
+ACTIONS = ("Submit", "Reject", "Commit", "Start", "Complete", "Notify", "Cancel", "Leave", "Quiesce")
 END = "end of the trace"   # where a trace that must be whole, and is not, breaks
 
 
@@ -282,6 +282,7 @@ class _Replay:
         self.undecided: dict[str, tuple[_Here, str]] = {}   # model rid -> must be rejected / decided now
         self.must_start: dict[str, _Here] = {}              # model vid of an immediate move -> its Commit
         self.must_notify: dict[str, _Here] = {}             # model rid -> its Complete
+        self.must_cancel: dict[str, _Here] = {}             # model rid -> the Leave that withdrew it
         self.now = 0.0
         self.quiesced = False
         self.submitted = 0                          # how many Submits so far (the scenario's requests, in order)
@@ -296,7 +297,8 @@ class _Replay:
         if not isinstance(ev, dict):
             raise _Here(index, line, "?", "").broken(f"an event must be a JSON object, got {ev!r}")
         action = ev.get("action")
-        ident = ev.get("move") if action in ("Commit", "Start", "Complete") else ev.get("request")
+        ident = (ev.get("move") if action in ("Commit", "Start", "Complete")
+                 else ev.get("process") if action == "Leave" else ev.get("request"))
         here = _Here(index, line, action if isinstance(action, str) else "?",
                      ident if isinstance(ident, str) else "")
         self.last = here
@@ -333,11 +335,12 @@ class _Replay:
             return ()
         out = [f"{self.trace_ids[e.id]} ({'awaiting its verdict' if e.status is Status.PENDING else e.status.value})"
                for e in sorted(self.state.requests.values(), key=lambda e: e.seq)
-               if e.status not in (Status.DONE, Status.REJECTED)]
+               if e.status not in FINISHED]
         if self.cascade:
             out.append(f"the cascade of {self.cascade_request} (its own move not committed yet)")
         out += [f"the Start of {self._trace_move(vid)}" for vid in self.must_start]
         out += [f"the Notify of {self.trace_ids[rid]}" for rid in self.must_notify]
+        out += [f"the Cancel of {self.trace_ids[rid]} (its process left)" for rid in self.must_cancel]
         unsent = len(self.scenario.requests) - self.submitted
         if unsent > 0:
             out.append(f"{unsent} of the scenario's requests not submitted")
@@ -388,6 +391,8 @@ class _Replay:
                 for h, why in self.undecided.values()]
         owed += [(h, "an immediate request's move must start at the commit time") for h in self.must_start.values()]
         owed += [(h, "no Notify at the completion time of a notify request") for h in self.must_notify.values()]
+        owed += [(h, f"its process left, but request {self.trace_ids[rid]} was not cancelled")
+                 for rid, h in self.must_cancel.items()]
         if owed:
             here, reason = min(owed, key=lambda o: o[0].index)
             raise here.broken(reason)
@@ -469,6 +474,8 @@ class _Replay:
     def _reject(self, here: _Here, ev: dict, t: float) -> None:
         e = self._entry(here, _str(ev, "request"))
         reason = _str(ev, "reason")
+        if e.id in self.must_cancel:
+            raise here.broken("rejected a legal request (withdrawn by its process's Leave: it is cancelled)")
         if e.status is Status.QUEUED and not e.has(Attribute.IMMEDIATE):
             raise here.broken("rejected a legal request")
         if e.id in self.undecided and not self.undecided[e.id][1]:
@@ -534,8 +541,8 @@ class _Replay:
         vids = [c.move for c in step.events if isinstance(c, Commit)]
         for k, link in enumerate(chain):
             pl = placements(new, Perspective.STATIC, t, exclude=link.module)
-            for later in chain[k + 1:]:   # post-order: what comes after has not moved yet
-                pl[later.module] = Stand(new.units[later.module].at)
+            for after in chain[k + 1:]:   # post-order: what comes after has not moved yet
+                pl[after.module] = Stand(new.units[after.module].at)
             if not self.geo.path_free(link.module, link.path, pl):
                 hits = ", ".join(self.geo.hits(link.module, link.path, pl)) or "the workspace edge"
                 raise link.here.broken(f"the path is not free in the STATIC perspective (it hits {hits}): "
@@ -615,6 +622,30 @@ class _Replay:
             raise here.broken(f"Notify to process {process}, but the request is {e.process}'s")
         del self.must_notify[e.id]
 
+    def _leave(self, here: _Here, ev: dict, t: float) -> None:
+        step = leave_process(self.state, _str(ev, "process"), t)
+        if not step.enabled:
+            raise here.broken(step.why)
+        self.state = step.state
+        for c in step.events:   # the Cancels the model says follow, at this time
+            if isinstance(c, Cancel):
+                self.must_cancel[c.request] = here
+                self.undecided.pop(c.request, None)
+
+    def _cancel(self, here: _Here, ev: dict, t: float) -> None:
+        rid, process = _str(ev, "request"), _str(ev, "process")
+        e = self._entry(here, rid)
+        if e.id in self.must_cancel:      # withdrawn by its process's Leave
+            if process != e.process:
+                raise here.broken(f"Cancel for process {process}, but the request is {e.process}'s")
+            del self.must_cancel[e.id]
+            return
+        step = cancel_request(self.state, e.id, process, t)
+        if not step.enabled:
+            raise here.broken(step.why)
+        self.state = step.state
+        self.undecided.pop(e.id, None)
+
     def _quiesce(self, here: _Here, ev: dict, t: float) -> None:
         waiting = _field(ev, "waiting")
         if not isinstance(waiting, list):
@@ -631,10 +662,10 @@ class _Replay:
             raise here.broken(f"Quiesce before the scenario's request {self.submitted + 1} was submitted")
         for rid in listed:
             e = self._entry(here, rid)
-            if e.status in (Status.DONE, Status.REJECTED):
+            if e.status in FINISHED:
                 raise here.broken(f"request {rid} is listed as waiting but is {e.status.value}")
         for e in sorted(self.state.requests.values(), key=lambda e: e.seq):
-            if e.status not in (Status.DONE, Status.REJECTED) and self.trace_ids[e.id] not in listed:
+            if e.status not in FINISHED and self.trace_ids[e.id] not in listed:
                 raise here.broken(f"request lost: {self.trace_ids[e.id]} is {e.status.value}, "
                                   "neither done nor rejected nor listed as waiting")
         self.quiesced = True

@@ -2,7 +2,8 @@
 (* A process leaving on the 3 x 3 grid of MC2.  p1 acquires module 1 and   *)
 (* later releases it; p2 wants module 1 too and moves module 2.  Either    *)
 (* process may leave at any time: before its acquire is sent, while it is  *)
-(* queued, committed or moving, or while p1 owns module 1.                 *)
+(* queued, committed or moving, or while p1 owns module 1; and either may  *)
+(* withdraw a request of its own that is not yet committed.               *)
 EXTENDS Workcell
 
 MCModule == {1, 2}

@@ -35,7 +35,8 @@ CONSTANTS
     Reissue,      \* TRUE: a process may send a request again once it is done or rejected (to exhibit starvation)
     SkipInProgressCheck, \* fault injection for *Bug.cfg: TRUE starts committed moves without the IN_PROGRESS check
     UnorderedOwnership,  \* fault injection for *Bug.cfg: TRUE serves acquire and release requests in any order
-    Leaving              \* TRUE: a process may leave at any time (LeaveProcess)
+    Leaving,             \* TRUE: a process may leave at any time (LeaveProcess)
+    Cancelling           \* TRUE: a process may withdraw a request not yet committed (CancelRequest)
 
 Cell == (0 .. Width - 1) \X (0 .. Height - 1)
 Edge == {"south", "north", "east", "west"}
@@ -58,7 +59,7 @@ ASSUME /\ Width \in Nat \ {0} /\ Height \in Nat \ {0}
                              /\ r.attrs \subseteq Attribute /\ r.dest \in Int \X Int
        /\ \A r, q \in Request : r.id = q.id => r = q
        /\ Ageing \in BOOLEAN /\ Reissue \in BOOLEAN /\ SkipInProgressCheck \in BOOLEAN /\ UnorderedOwnership \in BOOLEAN
-       /\ Leaving \in BOOLEAN
+       /\ Leaving \in BOOLEAN /\ Cancelling \in BOOLEAN
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -178,7 +179,7 @@ VARIABLES
     moveRequest,  \* moveRequest[m]: id of the request m's planned move serves (its own, or the one it is displaced for); NoRequest
     ownerQueue,   \* ownerQueue[m]: ids of the owner's queued requests for m (§3.2)
     othersQueue,  \* othersQueue[m]: ids of the other processes' queued requests for m (§3.2)
-    requestState, \* requestState[i]: "new" (not sent), "illegal" / "arrived" (sent, illegal resp. immediate, awaiting the daemon, never queued), "queued", "committed", "done", "rejected"
+    requestState, \* requestState[i]: "new" (not sent), "illegal" / "arrived" (sent, illegal resp. immediate, awaiting the daemon, never queued), "queued", "committed", "done", "rejected", "cancelled" (withdrawn by its process, or because it left)
     precIndex,    \* the global precedence index (§3.3.2): precedence of the last committed request; back to 0 when nothing is planned
     notified,     \* ids of the requests whose process has been notified of completion (§3.1 notify)
     requestAge,   \* requestAge[i]: requests for the same module committed while i waited (always 0 unless Ageing)
@@ -373,7 +374,7 @@ AgedFirst(r) ==
 SubmitRequest(r) ==
     /\ r.process \notin processLeft
     /\ \/ requestState[r.id] = "new"
-       \/ Reissue /\ requestState[r.id] \in {"done", "rejected"}
+       \/ Reissue /\ requestState[r.id] \in {"done", "rejected", "cancelled"}
     /\ LET m == r.module IN
        CASE Illegal(r) ->
               /\ requestState' = [requestState EXCEPT ![r.id] = "illegal"]
@@ -437,7 +438,7 @@ CompleteMove(m) ==
 
 \* A process leaves (its session ends, or it dies; DESIGN.md §9): what it
 \* owns is released, its requests not yet committed are withdrawn
-\* (rejected), and it sends no more. Its planned moves still finish, so
+\* (cancelled), and it sends no more. Its planned moves still finish, so
 \* the planning state stays consistent, but an acquire among them no
 \* longer takes effect.
 \* model: scheduler.leave_process
@@ -445,12 +446,28 @@ LeaveProcess(p) ==
     /\ Leaving /\ p \notin processLeft
     /\ LET gone == {i \in RequestId : ReqOf(i).process = p /\ requestState[i] \in {"illegal", "arrived", "queued"}}
        IN /\ processLeft' = processLeft \cup {p}
-          /\ requestState' = [i \in RequestId |-> IF i \in gone THEN "rejected" ELSE requestState[i]]
+          /\ requestState' = [i \in RequestId |-> IF i \in gone THEN "cancelled" ELSE requestState[i]]
           /\ moduleOwner' = [m \in Module |-> IF moduleOwner[m] = p THEN NoProcess ELSE moduleOwner[m]]
           /\ ownerQueue' = [m \in Module |-> IF moduleOwner[m] = p THEN {} ELSE ownerQueue[m] \ gone]
           /\ othersQueue' = [m \in Module |-> (othersQueue[m] \cup (IF moduleOwner[m] = p THEN ownerQueue[m] ELSE {})) \ gone]
           /\ ownershipOrder' = [m \in Module |-> SelectSeq(ownershipOrder[m], LAMBDA i : i \notin gone)]
     /\ UNCHANGED <<modulePos, movePath, moveStarted, movePrec, moveRequest, precIndex, notified, requestAge>>
+
+\* A process withdraws one of its requests that is not yet committed: it
+\* leaves its queue (or the daemon's inbox) and the ownership order.  A
+\* committed request cannot be withdrawn: its moves are part of the
+\* consistent planning state that lets every committed move finish (§3.3).
+\* Only its own process withdraws a request (the parameter names both).
+\* model: scheduler.cancel_request
+CancelRequest(r) ==
+    /\ Cancelling /\ r.process \notin processLeft
+    /\ requestState[r.id] \in {"illegal", "arrived", "queued"}
+    /\ requestState' = [requestState EXCEPT ![r.id] = "cancelled"]
+    /\ ownerQueue' = [ownerQueue EXCEPT ![r.module] = @ \ {r.id}]
+    /\ othersQueue' = [othersQueue EXCEPT ![r.module] = @ \ {r.id}]
+    /\ ownershipOrder' = [ownershipOrder EXCEPT ![r.module] = SelectSeq(@, LAMBDA x : x # r.id)]
+    /\ UNCHANGED <<modulePos, moduleOwner, movePath, moveStarted, movePrec, moveRequest, precIndex, notified,
+                   requestAge, processLeft>>
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -542,6 +559,7 @@ Environment ==
     \/ \E r \in Request : SubmitRequest(r)
     \/ \E m \in Module : CompleteMove(m)
     \/ \E p \in Process : LeaveProcess(p)
+    \/ \E r \in Request : CancelRequest(r)
 
 Next == Scheduler \/ Environment
 
@@ -581,7 +599,7 @@ TypeOK ==
     /\ ownerQueue \in [Module -> SUBSET RequestId]
     /\ othersQueue \in [Module -> SUBSET RequestId]
     /\ requestState \in [RequestId -> {"new", "illegal", "arrived", "queued",
-                                       "committed", "done", "rejected"}]
+                                       "committed", "done", "rejected", "cancelled"}]
     /\ precIndex \in Int /\ precIndex <= 0
     /\ notified \subseteq RequestId
     /\ requestAge \in [RequestId -> Nat]
@@ -639,6 +657,13 @@ LeftInv ==
     \A p \in processLeft :
         /\ \A m \in Module : moduleOwner[m] # p
         /\ \A i \in RequestId : ReqOf(i).process = p => requestState[i] \notin {"illegal", "arrived", "queued"}
+
+\* A withdrawn request waits nowhere and moves nothing: it is in no queue,
+\* no planned move serves it, it is out of the ownership order.
+CancelInv ==
+    \A i \in RequestId : requestState[i] = "cancelled" =>
+        /\ \A m \in Module : i \notin ownerQueue[m] \cup othersQueue[m] /\ moveRequest[m] # i
+        /\ \A m \in Module : \A j \in DOMAIN ownershipOrder[m] : ownershipOrder[m][j] # i
 
 \* Immediate and illegal requests are never queued.
 NeverQueuedInv ==

@@ -76,6 +76,39 @@ def test_mcleave_every_state_every_edge(mcleave):
     assert report.ok, "\n".join(report.problems)
     assert report.matched == report.edges > 0
     assert any(a == "LeaveProcess" for edges in mcleave.edges.values() for a, _ in edges)
+    assert any(a == "CancelRequest" for edges in mcleave.edges.values() for a, _ in edges)
+
+
+def test_cancelling_a_committed_request_disagrees_with_the_spec(mcleave, monkeypatch):
+    # The model letting a process withdraw a committed request: its move is
+    # left without a request, which the spec never allows.
+    real = scheduler.cancel_request
+
+    def cancel_anything(state, rid, process, now):
+        e = state.requests.get(rid)
+        if e is not None and e.status in (scheduler.Status.COMMITTED, scheduler.Status.MOVING):
+            e = dataclasses.replace(e, status=scheduler.Status.QUEUED)
+            state = dataclasses.replace(state, requests={**state.requests, rid: e})
+        return real(state, rid, process, now)
+
+    monkeypatch.setattr(C, "cancel_request", cancel_anything)
+    report = C.check(mcleave, "MCLeave", limit=3)
+    assert not report.ok
+    assert "the model takes CancelRequest -> a state TLC does not have" in "\n".join(report.problems)
+
+
+def test_a_cancel_that_leaves_the_request_queued_disagrees_with_the_spec(mcleave, monkeypatch):
+    real = scheduler.cancel_request
+
+    def cancel_but_keep_queued(state, rid, process, now):
+        step = real(state, rid, process, now)
+        if not step.enabled:
+            return step
+        return dataclasses.replace(step, state=dataclasses.replace(step.state, units=state.units))
+
+    monkeypatch.setattr(C, "cancel_request", cancel_but_keep_queued)
+    report = C.check(mcleave, "MCLeave", limit=3)
+    assert not report.ok
 
 
 def test_an_acquire_taking_effect_after_its_process_left_disagrees_with_the_spec(mcleave, monkeypatch):

@@ -24,7 +24,6 @@ from tether.runtime.monitor import Monitor
 from tether.runtime.plan import plan_answer
 from tether.runtime.schedule import simulate
 from tether.runtime.soak import check, soak
-from tether.runtime.validate import validate
 from tether.runtime.worlds import RandomSource, world
 
 PROFILE = [[2000, 400], [1000, 800]]

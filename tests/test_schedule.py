@@ -15,7 +15,9 @@ from hypothesis import strategies as st
 
 from tests.geometry_oracle import shadow_poly
 from tests.strategies import modules, workspaces
+from tether.model.engine import Engine
 from tether.model.kinematics import Profile
+from tether.model.tolerance import LENGTH
 from tether.model.planning import ContourGeometry
 from tether.model.policy import Clashes, contention
 from tether.model.scenario import load_scenario
@@ -261,19 +263,25 @@ def test_a_module_visits_a_contested_place_before_a_nearer_free_one():
 
 
 def test_contention_counts_other_modules_requests_whose_destinations_clash():
-    from tether.model.scheduler import initial_state, submit_request
     sc = load_scenario(cell([mod("m1", "south", (300, 150)), mod("m2", "west", (60, 450))],
                             [{"process": "p", "module": "m1", "to": [420, 150]},
                              {"process": "p", "module": "m1", "to": [430, 150]},   # same module: not counted
                              {"process": "p", "module": "m2", "to": [400, 200]},   # overlaps m1 at (420, 150)
                              {"process": "p", "module": "m2", "to": [60, 500]}],   # far away
                             width=800, height=700))
-    geo = ContourGeometry(sc.workspace, {m.id: m for m in sc.modules}, sc.profile)
-    state = initial_state(sc)
+    engine = Engine(sc)
     for r in sc.requests:
-        state = submit_request(state, r, 0.0, geo.inside).state
-    queued = state.queued()
-    assert [contention(geo, e, queued) for e in queued] == [1, 1, 2, 0]
+        engine.submit(r, 0.0)
+    queued = engine.state.queued()
+    assert [contention(engine.geometry, e, queued) for e in queued] == [1, 1, 2, 0]
+
+
+def deep(overlap) -> bool:
+    """The one rule, read off shapely's intersection: more than LENGTH deep both ways."""
+    if overlap.is_empty:
+        return False
+    x0, y0, x1, y1 = overlap.bounds
+    return x1 - x0 > LENGTH and y1 - y0 > LENGTH
 
 
 @settings(max_examples=150, deadline=None)
@@ -292,7 +300,7 @@ def test_contention_agrees_with_shapely(data):
     for e in queued:
         mine = shadow_poly(mods[e.module], ws, e.to)
         expected = sum(1 for q in queued if q.module != e.module
-                       and mine.intersection(shadow_poly(mods[q.module], ws, q.to)).area > 0)
+                       and deep(mine.intersection(shadow_poly(mods[q.module], ws, q.to))))
         assert contention(geo, e, queued) == expected
 
 
@@ -315,8 +323,8 @@ def test_the_kept_clash_index_counts_as_contention_does(data):
         lo = data.draw(st.integers(lo, len(pool) - 1))
         hi = data.draw(st.integers(lo + 1, len(pool)))
         queued = pool[lo:hi]
-        ids = index.update(geo, queued)
-        assert [index.count(e, ids) for e in queued] == [contention(geo, e, queued) for e in queued]
+        requests = index.update(geo, {e.id: e for e in queued})
+        assert [index.count(e, requests) for e in queued] == [contention(geo, e, queued) for e in queued]
 
 
 def test_a_release_waits_for_the_acquire_it_follows():

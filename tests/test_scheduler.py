@@ -6,19 +6,20 @@ from __future__ import annotations
 
 import math
 
+import pytest
+
 from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, precondition, rule
 
 from tether.model.attributes import Attribute
+from tether.model.engine import Engine, EngineError
 from tether.model.kinematics import Profile, position_at
-from tether.model.planning import ContourGeometry
-from tether.model.policy import advance
 from tether.model.scenario import first_overlap
-from tether.model.scheduler import (ModuleState, State, Status, complete_move, initial_state, leave_process,
-                                    submit_request)
+from tether.model.scheduler import ModuleState, State, Status, leave_process
 from tether.model.tolerance import boxes_collide
 from tether.model.world import Edge, Module, Request, Scenario, Workspace
+from tether.runtime.validate import validate
 
 PROFILE = Profile.from_pairs([[2000, 400], [1000, 800]])
 TICK = 0.05
@@ -91,19 +92,25 @@ class SchedulerMachine(RuleBasedStateMachine):
         assert first_overlap([(m.id, m.shadow(WS), m.cable) for m in mods]) is None
         self.mods = {m.id: m for m in mods}
         self.scenario = Scenario(WS, tuple(mods), PROFILE)
-        self.geo = ContourGeometry(WS, self.mods, PROFILE)
-        self.state = initial_state(self.scenario)
+        self.engine = Engine(self.scenario)   # the one driver of the actions, as the daemon's
         self.now = 0.0
         self.events = []
         self.incarnation = {}   # process -> how often it has left
-        self.memo = {}     # the daemon keeps find_commitment's memo across cycles; so do we
         self.cycle()
 
+    @property
+    def state(self) -> State:
+        return self.engine.state
+
+    def take(self, out):
+        self.events.extend(out.events)
+        for e in out.retired:   # only finished requests leave the state
+            assert e.status in (Status.DONE, Status.REJECTED, Status.CANCELLED), e
+        return out
+
     def cycle(self):
-        step = advance(self.state, self.geo, self.now, memo=self.memo)
-        self.state = step.state
-        self.events.extend(step.events)
-        for cmd in step.commands:   # commands start motions now
+        out = self.take(self.engine.cycle(self.now))
+        for cmd in out.commands:   # commands start motions now
             mv = self.state.moves[cmd.move]
             assert mv.started == self.now and mv.path == cmd.path
 
@@ -120,11 +127,7 @@ class SchedulerMachine(RuleBasedStateMachine):
         if outside == 0:
             x += WS.width
         process = f"{process}.{self.incarnation.get(process, 0)}"   # a process that left comes back anew
-        step = submit_request(self.state, Request(process, module, (float(x), float(y)), tuple(attrs)), self.now,
-                              self.geo.inside)
-        assert step.enabled, step.why
-        self.state = step.state
-        self.events.extend(step.events)
+        self.take(self.engine.submit(Request(process, module, (float(x), float(y)), tuple(attrs)), self.now))
         self.cycle()
 
     @rule(dt=st.floats(0.0, 3.0))
@@ -144,24 +147,49 @@ class SchedulerMachine(RuleBasedStateMachine):
             self.now = nxt
             for mv in sorted(moving, key=lambda m: m.predicted_finish):
                 if mv.predicted_finish <= self.now:
-                    step = complete_move(self.state, mv.id, mv.predicted_finish)
-                    assert step.enabled
-                    self.state = step.state
-                    self.events.extend(step.events)
+                    self.take(self.engine.completed(mv.module, mv.path[-1], mv.predicted_finish))
             self.cycle()
             if self.now >= end:
                 break
 
     @precondition(lambda self: hasattr(self, "state"))
+    @rule(pick=st.integers(0, 40), process=st.sampled_from(PROCESSES + ["owner"]))
+    def cancel(self, pick, process):
+        """A process withdraws a request (its own, or, refused, another's)."""
+        open_ids = sorted(self.state.requests, key=lambda r: self.state.requests[r].seq)
+        if not open_ids:
+            return
+        e = self.state.requests[open_ids[pick % len(open_ids)]]
+        who = e.process if process == "owner" else f"{process}.{self.incarnation.get(process, 0)}"
+        try:
+            out = self.take(self.engine.cancel(e.id, who, self.now))
+        except EngineError as refused:
+            assert (who != e.process or e.status not in (Status.QUEUED, Status.PENDING)
+                    or who in self.state.left), refused
+            if who in self.state.left:
+                assert "has left" in str(refused)
+            elif e.status in (Status.COMMITTED, Status.MOVING) and who == e.process:
+                assert "a committed move cannot be cancelled" in str(refused)
+            return
+        assert who == e.process and e.status in (Status.QUEUED, Status.PENDING)
+        assert [(c.request, c.process) for c in out.events] == [(e.id, who)]
+        assert e.id not in self.state.requests   # retired at once
+        self.cycle()
+
+    def teardown(self):
+        """The whole run, as a trace, is a valid prefix for tether validate."""
+        if hasattr(self, "engine"):
+            events = [e.to_json() for e in self.events]
+            verdict = validate(self.scenario, list(enumerate(events, start=1)))
+            assert verdict.valid, verdict
+
+    @precondition(lambda self: hasattr(self, "state"))
     @rule(process=st.sampled_from(PROCESSES))
     def leave(self, process):
         name = f"{process}.{self.incarnation.get(process, 0)}"
-        step = leave_process(self.state, name, self.now)
-        assert step.enabled, step.why
-        assert not leave_process(step.state, name, self.now).enabled
+        self.take(self.engine.leave(name, self.now))
+        assert not leave_process(self.state, name, self.now).enabled   # once gone, gone
         self.incarnation[process] = self.incarnation.get(process, 0) + 1
-        self.state = step.state
-        self.events.extend(step.events)
         self.cycle()
 
     # --- invariants (the spec's *Inv) -----------------------------------------
@@ -297,16 +325,30 @@ TestScheduler.settings = settings(max_examples=120, stateful_step_count=30, dead
 
 def test_an_acquire_under_way_when_its_process_leaves_takes_no_effect():
     mods = (Module("m1", (100.0, 100.0), Edge.SOUTH, (100.0, 150.0)),)
-    sc = Scenario(WS, mods, PROFILE)
-    geo = ContourGeometry(WS, {m.id: m for m in mods}, PROFILE)
-    state = initial_state(sc)
-    state = submit_request(state, Request("p1", "m1", (400.0, 150.0), ("acquire",)), 0.0, geo.inside).state
-    state = submit_request(state, Request("p1", "m1", (700.0, 150.0)), 0.0, geo.inside).state
-    state = advance(state, geo, 0.0).state
-    moving = [mv for mv in state.moves.values() if mv.started is not None]
+    engine = Engine(Scenario(WS, mods, PROFILE))
+    engine.submit(Request("p1", "m1", (400.0, 150.0), ("acquire",)), 0.0)
+    engine.submit(Request("p1", "m1", (700.0, 150.0)), 0.0)
+    engine.cycle(0.0)
+    moving = [mv for mv in engine.state.moves.values() if mv.started is not None]
     assert [mv.request for mv in moving] == ["r1"]
-    step = leave_process(state, "p1", 0.1)
-    assert [e.request for e in step.events] == ["r2"]           # withdrawn, with a Reject event
-    state = complete_move(step.state, moving[0].id, 1.0).state
-    assert state.units["m1"].owner is None and state.requests["r1"].status is Status.DONE
-    assert not submit_request(state, Request("p1", "m1", (200.0, 150.0)), 1.0, geo.inside).enabled
+    out = engine.leave("p1", 0.1)
+    assert [e.to_json() for e in out.events] == [{"t": 0.1, "action": "Leave", "process": "p1"},
+                                                {"t": 0.1, "action": "Cancel", "request": "r2", "process": "p1"}]
+    assert [e.id for e in out.retired] == ["r2"]               # withdrawn, and out of the state
+    out = engine.completed("m1", (400.0, 150.0), 1.0)
+    assert engine.state.units["m1"].owner is None
+    assert [(e.id, e.status) for e in out.retired] == [("r1", Status.DONE)]
+    with pytest.raises(EngineError, match="has left"):
+        engine.submit(Request("p1", "m1", (200.0, 150.0)), 1.0)
+
+
+def test_the_engine_refuses_impossible_completions():
+    mods = (Module("m1", (100.0, 100.0), Edge.SOUTH, (100.0, 150.0)),)
+    engine = Engine(Scenario(WS, mods, PROFILE))
+    with pytest.raises(EngineError, match="not moving"):
+        engine.completed("m1", (100.0, 150.0), 0.0)
+    engine.submit(Request("p1", "m1", (400.0, 150.0)), 0.0)
+    engine.cycle(0.0)
+    with pytest.raises(EngineError, match="not at the end of its path"):
+        engine.completed("m1", (300.0, 150.0), 1.0)
+    assert engine.wake(0.0) == engine.state.moves["v1"].predicted_finish

@@ -13,6 +13,7 @@ import pytest
 
 from tether.model.errors import ScenarioError
 from tether.model.scenario import load_scenario
+from tether.model.engine import Settings
 from tether.runtime.schedule import simulate
 from tether.runtime.validate import TraceError, parse_trace, validate
 from tests.test_schedule import FIGURE1, cell, mod
@@ -94,7 +95,7 @@ def test_any_choice_across_modules_gives_a_valid_trace():
     for seed in range(60):
         doc = random_cell(random.Random(seed))
         rng = random.Random(seed)
-        run = simulate(load_scenario(doc), choose=lambda picks: rng.randrange(len(picks)))
+        run = simulate(load_scenario(doc), Settings(choose=lambda picks: rng.randrange(len(picks))))
         ev = [e.to_json() for e in run.events]
         verdict = check(doc, ev)
         assert verdict.valid, f"seed {seed}: {verdict}"
@@ -384,3 +385,61 @@ def test_cli_exit_codes(tmp_path):
 
     out = run_cli("validate", str(scenario), str(tmp_path / "missing.jsonl"))
     assert out.returncode == 2 and "cannot read" in out.stderr
+
+
+# --- cancel and leave ----------------------------------------------------------------
+
+def engine_trace():
+    """Three processes; p2 withdraws a queued request, p3 leaves with two queued."""
+    from tether.model.engine import Engine
+    from tether.model.world import Request
+    doc = cell([mod("m1", "south", (100, 150)), mod("m2", "north", (500, 450))], [])
+    sc = load_scenario(doc)
+    engine = Engine(sc)
+    out = []
+    for r in [Request("p1", "m1", (300.5, 150.0)), Request("p2", "m1", (400.0, 200.0)),
+              Request("p3", "m1", (150.0, 300.0)), Request("p3", "m2", (450.0, 400.0)),
+              Request("p3", "m1", (120.0, 150.0))]:
+        out += engine.submit(r, 0.0).events
+    out += engine.cycle(0.0).events
+    out += engine.cancel("r2", "p2", 0.0).events
+    out += engine.leave("p3", 0.2).events
+    t = 0.2
+    while engine.moving():
+        t = engine.wake(t)
+        for mv in [mv for mv in engine.state.moves.values() if mv.started is not None and mv.predicted_finish <= t]:
+            out += engine.completed(mv.module, mv.path[-1], mv.predicted_finish).events
+        out += engine.cycle(t).events
+    out.append(engine.quiesce(t))
+    return doc, [e.to_json() for e in out]
+
+
+def test_a_trace_with_cancels_and_a_leaving_process_validates():
+    doc, ev = engine_trace()
+    actions = [e["action"] for e in ev]
+    assert "Leave" in actions and actions.count("Cancel") >= 2
+    verdict = check(doc, ev)
+    assert verdict.valid and verdict.complete, verdict
+
+
+def test_a_leave_must_be_followed_by_the_cancels_of_what_it_withdrew():
+    doc, ev = engine_trace()
+    k = index_of(ev, "Leave")
+    assert ev[k + 1]["action"] == "Cancel"
+    refused(doc, ev[:k + 1] + ev[k + 2:], "its process left, but request", at=k)
+    as_reject = dict(ev[k + 1], action="Reject", reason="process p3 left")
+    del as_reject["process"]
+    refused(doc, ev[:k + 1] + [as_reject] + ev[k + 2:], "rejected a legal request", at=k + 1)
+
+
+def test_a_committed_request_cannot_be_cancelled():
+    doc, ev = engine_trace()
+    k = index_of(ev, "Cancel", request="r2")
+    forged = dict(ev[k], request="r5", process="p3")     # r5, the shortest move, is moving by then
+    refused(doc, ev[:k] + [forged] + ev[k + 1:], "a committed move cannot be cancelled", at=k)
+
+
+def test_only_its_process_may_cancel_a_request():
+    doc, ev = engine_trace()
+    k = index_of(ev, "Cancel", request="r2")
+    refused(doc, ev[:k] + [dict(ev[k], process="p1")] + ev[k + 1:], "only its process may cancel it", at=k)

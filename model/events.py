@@ -1,16 +1,30 @@
 """Trace events (DESIGN.md §8): one frozen value per scheduler or world action.
 
 Each event is named after the spec action it records (Submit for
-SubmitRequest, Commit for CommitMove, ...) and turns into the trace's JSON
-object with :meth:`to_json`. Extra fields beyond the required ones carry
-the scheduler's explanations (predicted times, what a request waits for).
+SubmitRequest, Commit for CommitMove, ...). One table, :data:`EVENTS`,
+says for every trace name its class, the spec action it records and its
+fields, and is read both ways: :meth:`to_json` writes an event,
+:func:`from_json` reads one back (from ``tether schedule``, the daemon's
+journal or another implementation), checking every field and naming the
+one that is wrong. A test ties the table's spec actions to the disjuncts
+of the spec's ``Next``.
+
+Fields beyond the required ones carry the scheduler's explanations
+(predicted times, the rank in a cascade); a trace may leave them out, and
+may carry further fields of its own (the daemon adds ``seq``).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import math
+from dataclasses import dataclass, fields
 
+from tether.model.errors import TetherError
 from tether.model.world import Point
+
+
+class EventError(TetherError, ValueError):
+    """A trace event that cannot be read: the message names the field."""
 
 
 def _pt(p: Point) -> list[float]:
@@ -49,25 +63,30 @@ class Commit:
     module: str
     path: tuple[Point, ...]
     precedence: int
-    rank: int
-    predicted_start: float
-    predicted_finish: float
+    rank: int | None = None                  # position in its request's post-order cascade (explanation)
+    predicted_start: float | None = None     # explanation: a safe estimate
+    predicted_finish: float | None = None
 
     def to_json(self) -> dict:
-        return {"t": self.t, "action": "Commit", "move": self.move, "request": self.request,
-                "module": self.module, "path": [_pt(p) for p in self.path],
-                "precedence": self.precedence, "rank": self.rank,
-                "predicted_start": self.predicted_start, "predicted_finish": self.predicted_finish}
+        out = {"t": self.t, "action": "Commit", "move": self.move, "request": self.request,
+               "module": self.module, "path": [_pt(p) for p in self.path], "precedence": self.precedence}
+        for key in ("rank", "predicted_start", "predicted_finish"):
+            if getattr(self, key) is not None:
+                out[key] = getattr(self, key)
+        return out
 
 
 @dataclass(frozen=True, slots=True)
 class Start:
     t: float
     move: str
-    module: str
+    module: str | None = None
 
     def to_json(self) -> dict:
-        return {"t": self.t, "action": "Start", "move": self.move, "module": self.module}
+        out = {"t": self.t, "action": "Start", "move": self.move}
+        if self.module is not None:
+            out["module"] = self.module
+        return out
 
 
 @dataclass(frozen=True, slots=True)
@@ -128,3 +147,140 @@ class Quiesce:
 
 
 Event = Submit | Reject | Commit | Start | Complete | Notify | Cancel | Leave | Quiesce
+
+
+# --- the one table ------------------------------------------------------------------
+
+@dataclass(frozen=True, slots=True)
+class Kind:
+    """A trace name: its class, the spec action it records (None: not an
+    action of the spec, a run's last word), and each field's reader."""
+
+    cls: type
+    spec: str | None
+    readers: tuple[str, ...]   # one per dataclass field, in order
+
+
+EVENTS: dict[str, Kind] = {
+    "Submit": Kind(Submit, "SubmitRequest", ("time", "name", "name", "name", "point", "names")),
+    "Reject": Kind(Reject, "RejectRequest", ("time", "name", "text")),
+    "Commit": Kind(Commit, "CommitMove", ("time", "name", "name", "name", "path", "int",
+                                          "int?", "number?", "number?")),
+    "Start": Kind(Start, "StartMove", ("time", "name", "name?")),
+    "Complete": Kind(Complete, "CompleteMove", ("time", "name", "name", "point", "owner")),
+    "Notify": Kind(Notify, "CompleteMove", ("time", "name", "name")),   # part of the completion (§3.1 notify)
+    "Cancel": Kind(Cancel, "CancelRequest", ("time", "name", "name")),
+    "Leave": Kind(Leave, "LeaveProcess", ("time", "name")),
+    "Quiesce": Kind(Quiesce, None, ("time", "waiting")),
+}
+NAMES: dict[type, str] = {k.cls: name for name, k in EVENTS.items()}
+
+
+def to_json(event: Event) -> dict:
+    return event.to_json()
+
+
+def from_json(obj: object) -> Event:
+    """A trace event's JSON object -> its frozen value, or EventError naming
+    the field that is missing or wrong. The inverse of ``to_json``."""
+    if not isinstance(obj, dict):
+        raise EventError(f"an event must be a JSON object, got {_brief(obj)}")
+    action = obj.get("action")
+    kind = EVENTS.get(action) if isinstance(action, str) else None
+    if kind is None:
+        raise EventError(f"unknown action {_brief(action)} (expected one of {', '.join(EVENTS)})")
+    values = []
+    for f, reader in zip(fields(kind.cls), kind.readers):
+        optional = reader.endswith("?")
+        if f.name not in obj:
+            if optional:
+                values.append(None)
+                continue
+            raise EventError(f"required field {f.name!r} is missing")
+        values.append(_READERS[reader.rstrip("?")](obj[f.name], f"field {f.name!r}"))
+    return kind.cls(*values)
+
+
+# --- field readers -------------------------------------------------------------------
+
+def _brief(v: object) -> str:
+    text = repr(v)
+    return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _number(v: object, what: str) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise EventError(f"{what} must be a finite number, got {_brief(v)}")
+    try:
+        x = float(v)
+    except OverflowError:   # an integer too large for a float
+        x = math.inf
+    if not math.isfinite(x):
+        raise EventError(f"{what} must be a finite number, got {_brief(v)}")
+    return x
+
+
+def _time(v: object, what: str) -> float:
+    x = _number(v, what)
+    if x < 0:
+        raise EventError(f"{what} must not be negative, got {x:g}")
+    return x
+
+
+def _name(v: object, what: str) -> str:
+    if not isinstance(v, str) or not v:
+        raise EventError(f"{what} must be a non-empty string, got {_brief(v)}")
+    return v
+
+
+def _text(v: object, what: str) -> str:
+    if not isinstance(v, str):
+        raise EventError(f"{what} must be a string, got {_brief(v)}")
+    return v
+
+
+def _int(v: object, what: str) -> int:
+    if isinstance(v, bool) or not isinstance(v, int):
+        raise EventError(f"{what} must be an integer, got {_brief(v)}")
+    return v
+
+
+def _point(v: object, what: str) -> Point:
+    if not isinstance(v, list) or len(v) != 2:
+        raise EventError(f"{what} must be a pair [x, y], got {_brief(v)}")
+    return (_number(v[0], f"{what}[0]"), _number(v[1], f"{what}[1]"))
+
+
+def _path(v: object, what: str) -> tuple[Point, ...]:
+    if not isinstance(v, list) or not v:
+        raise EventError(f"{what} must be a non-empty list of points, got {_brief(v)}")
+    return tuple(_point(p, f"{what}[{i}]") for i, p in enumerate(v))
+
+
+def _names(v: object, what: str) -> tuple[str, ...]:
+    if not isinstance(v, list) or not all(isinstance(a, str) for a in v):
+        raise EventError(f"{what} must be a list of strings, got {_brief(v)}")
+    return tuple(v)
+
+
+def _owner(v: object, what: str) -> str | None:
+    if v is not None and not isinstance(v, str):
+        raise EventError(f"{what} must be a string or null, got {_brief(v)}")
+    return v
+
+
+def _waiting(v: object, what: str) -> tuple[tuple[str, str], ...]:
+    if not isinstance(v, list):
+        raise EventError(f"{what} must be a list, got {_brief(v)}")
+    out = []
+    for i, w in enumerate(v):
+        rid = w.get("request") if isinstance(w, dict) else w
+        if not isinstance(rid, str):
+            raise EventError(f"{what}[{i}] must name a request, got {_brief(w)}")
+        reason = w.get("reason", "") if isinstance(w, dict) else ""
+        out.append((rid, reason if isinstance(reason, str) else str(reason)))
+    return tuple(out)
+
+
+_READERS = {"time": _time, "number": _number, "name": _name, "text": _text, "int": _int, "point": _point,
+            "path": _path, "names": _names, "owner": _owner, "waiting": _waiting}

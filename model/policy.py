@@ -174,11 +174,11 @@ def enabled_actions(state: State, geo: Geometry, now: float) -> list[Action]:
     return out
 
 
-def apply(state: State, action: Action, now: float) -> Step:
+def apply(state: State, action: Action, now: float, geo: Geometry) -> Step:
     if action.name == "RejectRequest":
         return reject_request(state, action.request, action.reason, now)
     if action.name == "CommitMove":
-        return commit_move(state, action.request, action.commitment, now)
+        return commit_move(state, action.request, action.commitment, now, geo)
     if action.name == "StartMove":
         return start_move(state, action.move, True, now)
     raise InternalError(f"unknown action {action.name}")
@@ -209,7 +209,7 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
 
     for _ in range(limit):
         if state.inbox:
-            state = take(apply(state, judge(state, geo, state.inbox[0], now), now))
+            state = take(apply(state, judge(state, geo, state.inbox[0], now), now, geo))
             continue
         ahead = sorted((mv for mv in state.moves.values() if mv.started is None),
                        key=lambda mv: (-mv.precedence, mv.rank))
@@ -230,7 +230,7 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         oldest = options[e.module][0][0]
         if oldest.id != e.id:
             state = passed_over(state, oldest.id)
-        state = take(commit_move(state, e.id, c, now))
+        state = take(commit_move(state, e.id, c, now, geo))
     return Step(state, tuple(events), tuple(commands))
 
 

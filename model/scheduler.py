@@ -22,6 +22,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, replace
+from typing import TYPE_CHECKING
 from enum import Enum
 
 from tether.model.attributes import Attribute, parse_attributes
@@ -30,6 +31,9 @@ from tether.model.geometry import Placement, Stand, Sweep
 from tether.model.kinematics import Profile, path_time, position_at, remaining_path
 from tether.model.tolerance import same_point
 from tether.model.world import Point, Request, Scenario
+
+if TYPE_CHECKING:
+    from tether.model.planning import Geometry
 
 
 class Status(str, Enum):
@@ -341,9 +345,18 @@ class Commitment:
     step: int                      # which step of §3.3.1 found it: 1, 2 or 3
 
 
-def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> Step:
+def commit_move(state: State, rid: str, commitment: Commitment, now: float, geo: Geometry) -> Step:
     """The daemon commits a request's moves, all with a new precedence (§3.3.1).
-    spec: CommitMove"""
+
+    The guard checks all that a commitment must be, whoever found it (the
+    displacement search, or a trace being replayed): the request may be
+    served now, every displaced module may be displaced, every path has at
+    most three segments and starts where its module is, the last is the
+    request's own and ends at its destination, and the moves are compatible
+    with the planning state: each path free in the STATIC perspective with
+    the moves before it in the chain done (post-order), and a move that
+    starts at once free in the COMMITTED perspective (§3.3.1 step 1).
+    ``geo`` answers the geometric questions. spec: CommitMove"""
     e = state.requests.get(rid)
     if e is None:
         return disabled(state, f"unknown request {rid}")
@@ -374,7 +387,7 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> S
     for mid, path in commitment.chain:
         if not same_point(path[0], state.units[mid].at):
             return disabled(state, f"the path for {mid} does not start where it is")
-    why = own_path_refusal(e, commitment.chain[-1][1])
+    why = own_path_refusal(e, commitment.chain[-1][1]) or chain_refusal(state, commitment, now, geo)
     if why:
         return disabled(state, why)
     precedence = state.precedence - 1
@@ -413,6 +426,33 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float) -> S
 
 
 MAX_SEGMENTS = 3   # §5: every destination is reachable with at most three segments
+
+
+def chain_refusal(state: State, commitment: Commitment, now: float, geo: Geometry) -> str | None:
+    """Why the commitment's moves would not keep the planning state
+    consistent (§3.3), or None: a path of more than three segments; a path
+    not free in the STATIC perspective once the moves before it in the
+    chain are done (so it could never run); a move started at once that is
+    not free in the COMMITTED perspective."""
+    done: dict[str, Placement] = {}
+    for mid, path in commitment.chain:
+        if len(path) > MAX_SEGMENTS + 1:
+            return f"the path of {mid} has {len(path) - 1} segments (at most {MAX_SEGMENTS})"
+        world = {**placements(state, Perspective.STATIC, now, exclude=mid), **done}
+        world.pop(mid, None)
+        if not geo.path_free(mid, path, world):
+            hits = ", ".join(geo.hits(mid, path, world)) or "the workspace edge"
+            return (f"the path of {mid} is not free in the STATIC perspective (it hits {hits}): "
+                    "a committed move must be eventually viable")
+        done[mid] = Stand(path[-1])
+    if commitment.start_now:
+        mid, path = commitment.chain[-1]
+        world = placements(state, Perspective.COMMITTED, now, exclude=mid)
+        if not geo.path_free(mid, path, world):
+            hits = ", ".join(geo.hits(mid, path, world)) or "the workspace edge"
+            return (f"the move of {mid} starts at once but is not free in the COMMITTED perspective "
+                    f"(it hits {hits}, §3.3.1 step 1)")
+    return None
 
 
 def displacement_refusal(state: State, e: Entry, module: str, displaced: list[str]) -> str | None:

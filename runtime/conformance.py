@@ -362,7 +362,7 @@ def successors(state: State, setting: Setting) -> list[tuple[str, State]]:
     geo = setting.geometry
     out = []
     for action in enabled_actions(state, geo, 0.0):
-        step = apply(state, action, 0.0)
+        step = apply(state, action, 0.0, geo)
         assert step.enabled, (action, step.why)
         out.append((action.name, step.state))
     for rid, r in sorted(setting.requests.items()):

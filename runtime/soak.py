@@ -34,7 +34,7 @@ from tether.model.scenario import scenario_from_json
 from tether.runtime.monitor import Monitor
 from tether.runtime.plan import plan_answer
 from tether.runtime.schedule import simulate
-from tether.runtime.validate import validate
+from tether.model.replay import validate
 from tether.runtime.worlds import RandomSource, world
 
 

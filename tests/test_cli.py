@@ -250,3 +250,31 @@ def test_error_messages_name_the_input_once(tmp_path, simple):
 def test_help_reads_as_plain_text():
     code, out, err = run("--help")
     assert code == 0 and "``" not in out and "tether command line" in out
+
+
+# --- plan ---------------------------------------------------------------------------------------
+
+def plan_of(doc):
+    from tether.model.scenario import load_scenario
+    from tether.runtime.plan import plan_answer
+    return plan_answer(load_scenario(doc))
+
+
+def test_plan_judges_legality_as_the_scheduler_does():
+    def with_request(**r):
+        return dict(SIMPLE, requests=[{"process": "p1", "module": "m1", "to": [400.75, 150.25], **r}])
+    assert plan_of(with_request(module="m9")) == {"path": None, "reason": "unknown module 'm9'"}
+    assert plan_of(with_request(to=[900.0, 150.0]))["reason"] == "destination outside the workspace"
+    assert "unknown attribute 'fast'" in plan_of(with_request(attributes=["fast"]))["reason"]
+    assert "neither owns it nor has asked for it" in plan_of(with_request(attributes=["release"]))["reason"]
+
+
+def test_plan_sweeps_moving_modules_as_the_committed_perspective_does():
+    moving = dict(mod("m2", "north", (600, 200)), path=[[600, 200], [600, 450]])
+    doc = cell([mod("m1", "south", (100, 150)), moving],
+               [{"process": "p", "module": "m1", "to": [600, 150], "attributes": ["straight_line"]}])
+    assert plan_of(doc) == {"path": None, "reason": "destination occupied by m2"}   # in m2's sweep
+    doc["requests"][0]["to"] = [400, 150]
+    assert plan_of(doc)["path"] == [[100.0, 150.0], [400.0, 150.0]]
+    doc["requests"][0]["module"] = "m2"
+    assert plan_of(doc) == {"path": None, "reason": "module 'm2' is moving (it has the rest of a path)"}

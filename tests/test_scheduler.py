@@ -19,7 +19,7 @@ from tether.model.scenario import first_overlap
 from tether.model.scheduler import ModuleState, State, Status, leave_process
 from tether.model.tolerance import boxes_collide
 from tether.model.world import Edge, Module, Request, Scenario, Workspace
-from tether.runtime.validate import validate
+from tether.model.replay import validate
 
 PROFILE = Profile.from_pairs([[2000, 400], [1000, 800]])
 TICK = 0.05

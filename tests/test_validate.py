@@ -15,7 +15,8 @@ from tether.model.errors import ScenarioError
 from tether.model.scenario import load_scenario
 from tether.model.engine import Settings
 from tether.runtime.schedule import simulate
-from tether.runtime.validate import TraceError, parse_trace, validate
+from tether.model.replay import validate
+from tether.runtime.validate import TraceError, parse_trace
 from tests.test_schedule import FIGURE1, cell, mod
 
 ATTRIBUTES = [[], [], ["notify"], ["immediate"], ["immediate", "notify"], ["acquire"], ["acquire", "notify"],
@@ -443,3 +444,34 @@ def test_only_its_process_may_cancel_a_request():
     doc, ev = engine_trace()
     k = index_of(ev, "Cancel", request="r2")
     refused(doc, ev[:k] + [dict(ev[k], process="p1")] + ev[k + 1:], "only its process may cancel it", at=k)
+
+
+# --- the model's commit guard judges every commitment -------------------------------------
+
+def test_a_commit_through_a_standing_module_is_refused_by_the_models_guard():
+    doc = cell([mod("m1", "south", (100, 150)), mod("m2", "north", (350, 420))],
+               [{"process": "p", "module": "m1", "to": [600, 150]}])
+    ev = trace(doc)
+    k = index_of(ev, "Commit")
+    ev[k]["path"] = [[100.0, 150.0], [100.0, 400.0], [600.0, 400.0], [600.0, 150.0]]   # over the top, through m2
+    refused(doc, ev, "not free in the STATIC perspective (it hits m2)", at=k)
+
+
+def test_a_displacement_of_four_segments_is_refused():
+    ev = trace(FIGURE1)
+    k = index_of(ev, "Commit")          # m4's displacement, the first of the cascade
+    p = ev[k]["path"]
+    ev[k]["path"] = [p[0], [p[0][0], p[0][1] - 1], [p[0][0] + 1, p[0][1] - 1], [p[0][0] + 1, p[0][1]], p[-1]]
+    refused(FIGURE1, ev, "the path of m4 has 4 segments (at most 3)")
+
+
+def test_an_immediate_move_must_be_free_in_the_committed_perspective():
+    # m2 is moving away, north; an immediate m1 move forged to start at once into its sweep.
+    doc = cell([mod("m1", "south", (100, 150)), dict(mod("m2", "north", (600, 200)), path=[[600, 200], [600, 450]])],
+               [{"process": "p", "module": "m1", "to": [600, 150], "attributes": ["immediate"]}])
+    ev = trace(doc)
+    assert ev[1]["action"] == "Reject"                    # the model rejects it: it cannot start now
+    forged = [ev[0], {"t": 0.0, "action": "Commit", "move": "vx", "request": "r1", "module": "m1",
+                      "path": [[100.0, 150.0], [600.0, 150.0]], "precedence": -1},
+              {"t": 0.0, "action": "Start", "move": "vx", "module": "m1"}]
+    refused(doc, forged, "starts at once but is not free in the COMMITTED perspective", at=1)

@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 PYTEST := $(PY) -m pytest
 
-.PHONY: run test spec conformance proofs bench soak setup clean
+.PHONY: run demo test spec conformance proofs bench soak setup clean
 
 setup: $(STAMP)
 
@@ -16,9 +16,12 @@ $(STAMP): requirements.lock pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
-## run: the reference model on the built-in demo cell (summary, Gantt chart, picture in out/)
-run: $(STAMP)
-	$(PY) -m tether.runtime.demo --out out
+## run: the reference model on the built-in demo cell (until the daemon exists: the same as make demo)
+run: demo
+
+## demo: the reference model on the built-in demo cell (summary, Gantt chart, picture in out/)
+demo: $(STAMP)
+	$(PY) bench/demo.py --out out
 
 ## test: the whole fast suite (what CI runs)
 test: $(STAMP)
@@ -26,12 +29,12 @@ test: $(STAMP)
 
 ## spec: TLC on every configuration in spec/models.json; fails on any difference from the record
 spec: $(STAMP)
-	$(PY) -m tether.runtime.tlc spec/models.json
+	$(PY) -m tether.verify.tlc spec/models.json
 
 ## conformance: the model on the spec's grid against TLC's state graph of every conformance configuration
 conformance: $(STAMP)
-	$(PY) -m tether.runtime.conformance
-	$(PY) -m tether.runtime.tracecheck
+	$(PY) -m tether.verify.conformance
+	$(PY) -m tether.verify.tracecheck
 
 ## proofs: z3 proofs of the lemmas the model relies on, each with a wrong twin that must be refuted
 proofs: $(STAMP)

@@ -35,8 +35,8 @@ from tether.model.engine import Engine  # noqa: E402
 from tether.model.scenario import load_scenario  # noqa: E402
 from tether.model.world import Request  # noqa: E402
 from tether.runtime.clock import ManualClock  # noqa: E402
-from tether.runtime.controller import SimulatedController  # noqa: E402
-from tether.runtime.demo import demo_scenario  # noqa: E402
+from tether.runtime.drivers.simulated import SimulatedController  # noqa: E402
+from bench.demo import demo_scenario  # noqa: E402
 from tether.runtime.schedule import simulate  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results"

@@ -20,12 +20,12 @@ import os
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(__file__))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))   # the repository
 
-from workloads import cell, with_plan_request  # noqa: E402
+from bench.workloads import cell, with_plan_request  # noqa: E402
 
 from tether.model.contour import envelope_incremental, from_pieces  # noqa: E402
-from tether.model.geometry import Obstacle, Stand, Sweep, view  # noqa: E402
+from tether.model.cspace import Obstacle, Stand, Sweep, view  # noqa: E402
 from tether.model.planner import plan  # noqa: E402
 from tether.model.scenario import load_scenario  # noqa: E402
 from tether.runtime.cli import serve  # noqa: E402

@@ -20,14 +20,14 @@ import random
 import sys
 import time
 
-sys.path.insert(0, os.path.dirname(__file__))
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))   # the repository
 
-from workloads import PITCH, cell  # noqa: E402
+from bench.workloads import PITCH, cell  # noqa: E402
 
-import tether.model.commitment as commitment  # noqa: E402
+import tether.model.search as commitment  # noqa: E402
 import tether.model.policy as policy  # noqa: E402
 from tether.model.scenario import load_scenario  # noqa: E402
-from tether.runtime import demo  # noqa: E402
+from bench import demo  # noqa: E402
 from tether.model.engine import Settings  # noqa: E402
 from tether.runtime.schedule import simulate  # noqa: E402
 

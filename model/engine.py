@@ -32,9 +32,9 @@ from dataclasses import dataclass, replace
 
 from tether.model.errors import TetherError
 from tether.model.events import Cancel, Event, Quiesce, Reject
-from tether.model.planning import ContourGeometry, Geometry
+from tether.model.geometry import ContourGeometry, Geometry
 from tether.model.policy import CONTENTION_WEIGHT, PATIENCE, WINDOW, advance, retired
-from tether.model.scheduler import (Entry, Execute, State, Step, cancel_request, complete_move, initial_state,
+from tether.model.scheduler import (RequestRecord, Execute, State, Step, cancel_request, complete_move, initial_state,
                                     leave_process, retire, submit_request)
 from tether.model.tolerance import same_point
 from tether.model.world import Point, Request, Scenario
@@ -62,7 +62,7 @@ class Output:
 
     events: tuple[Event, ...] = ()
     commands: tuple[Execute, ...] = ()
-    retired: tuple[Entry, ...] = ()   # requests that finished and left the state
+    retired: tuple[RequestRecord, ...] = ()   # requests that finished and left the state
 
     def __add__(self, other: Output) -> Output:
         return Output(self.events + other.events, self.commands + other.commands, self.retired + other.retired)
@@ -109,7 +109,7 @@ class Engine:
 
     def completed(self, module: str, at: Point, now: float) -> Output:
         """The controller reports that the module's motion ended at ``at``."""
-        u = self.state.units.get(module)
+        u = self.state.modules.get(module)
         if u is None or u.move is None or self.state.moves[u.move].started is None:
             raise EngineError(f"module {module} is not moving")
         mv = self.state.moves[u.move]
@@ -148,7 +148,7 @@ class Engine:
         return Quiesce(now, self.waiting())
 
     @property
-    def requests(self) -> Mapping[str, Entry]:
+    def requests(self) -> Mapping[str, RequestRecord]:
         """The open requests (and finished ones a planned move still names)."""
         return self.state.requests
 

@@ -1,312 +1,190 @@
-"""The world as one planning module sees it: obstacles in its virtual frame (§4.1-4.2).
+"""The scheduler's one window onto geometry (DESIGN.md §5).
 
-A :class:`View` is built for one planning module from the other modules and
-where each of them is taken to be: standing at a point (:class:`Stand`:
-its current position, or its destination) or sweeping a path
-(:class:`Sweep`: the rest of its path). The scheduler maps its perspectives
-STATIC / IN_PROGRESS / COMMITTED onto these placements (§3.2); the view
-neither knows nor cares which perspective it is.
-
-Coordinates at this interface are world coordinates of the point of
-interest, as everywhere else in tether. Inside, everything is the footprint
-centre in the planning module's virtual frame, where the free space is the
-hypograph of the obstacle contour.
+The scheduler never touches contours or grids. It describes where every
+other module is taken to be (a placement per module: standing somewhere, or
+sweeping a path) and asks four questions: plan a path, is this planned path
+free, which modules does this path hit, where should this module go to get
+out of the way. :class:`ContourGeometry` answers them with the obstacle
+contours of §4 (the runtime's implementation); the conformance tests answer
+them with a grid geometry that mirrors the TLA+ specification.
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Protocol
 
-from tether.model.contour import (Contour, Piece, envelope, flat_envelope, from_pieces,
-                                  merge, notch, sweep_pieces)
-from tether.model.frames import Frame
+from tether.model.contour import merge
+from tether.model.cspace import Obstacle, Placement, Sweep, View, path_clear, view
+from tether.model.kinematics import Profile
+from tether.model.planner import Plan, plan
 from tether.model.tolerance import LENGTH
-from tether.model.world import Edge, Module, Point, Workspace
+from tether.model.world import Module, Point, Rect, Workspace
 
-Box = tuple[float, float, float, float]
+Placements = Mapping[str, Placement]
+_MEMO_SIZE = 1024
+
+
+class Geometry(Protocol):
+    """What the scheduler may ask of geometry. Placements cover the *other* modules."""
+
+    def inside(self, module: str, at: Point) -> bool:
+        """The module's footprint at ``at`` lies inside the workspace."""
+
+    def plan(self, module: str, start: Point, goal: Point, placements: Placements,
+             straight_line: bool = False) -> Plan:
+        """A path from start to goal avoiding the placements, or why there is none."""
+
+    def path_free(self, module: str, path: Sequence[Point], placements: Placements) -> bool:
+        """The module moving along ``path`` touches none of the placements."""
+
+    def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
+        """The placed modules that the module moving along ``path`` would hit."""
+
+    def clash(self, module: str, at: Point, other: str, other_at: Point) -> bool:
+        """The two modules could not stand at these places at once (their
+        shadows overlap)."""
+
+    def displacement(self, module: str, at: Point, placements: Placements,
+                     clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:
+        """A good place to displace the module to (§3.3.1 step 3): the nearest,
+        retracting along its own cable first, that is clear of the swept
+        regions in ``clear`` and of the modules as placed, and that the module
+        can reach around the ``fixed`` modules (those that cannot be displaced
+        in turn). Failing that, the nearest such place clear of the fixed
+        modules only (the others there are displaced in turn). None when
+        there is no such place."""
 
 
 @dataclass(frozen=True, slots=True)
-class Stand:
-    """The obstacle stands with its point of interest at ``at``."""
+class ContourGeometry:
+    """Geometry by obstacle contours (§4): exact, O(n log n) per question.
 
-    at: Point
-
-
-@dataclass(frozen=True, slots=True)
-class Sweep:
-    """The obstacle sweeps ``path`` (its current position first)."""
-
-    path: tuple[Point, ...]
-
-
-Placement = Stand | Sweep
-
-
-@dataclass(frozen=True, slots=True)
-class Obstacle:
-    module: Module
-    placement: Placement
-
-
-@dataclass(frozen=True, slots=True)
-class View:
-    """The planning module's C-space: reachable box, contour, and each obstacle's part."""
+    Views are memoised by (module, placements): the scheduler asks several
+    questions of one world in a row (plan, then which modules a path hits,
+    then the same again on the next control cycle while nothing changed).
+    The memo is a pure function's cache: same question, same answer.
+    """
 
     workspace: Workspace
-    module: Module
-    frame: Frame
-    hw: float        # half extents used for collisions (clearance included)
-    hh: float
-    xmin: float      # reachable centre box in the virtual frame (footprint inside)
-    xmax: float
-    ymin: float
-    ymax: float
-    contour: Contour
-    parts: tuple[tuple[str, tuple[tuple[Piece, ...], ...]], ...]  # per obstacle: pieces per sweep segment
+    modules: Mapping[str, Module]
+    profile: Profile
+    _memo: dict = field(default_factory=dict, repr=False, compare=False)
+    _parts: dict = field(default_factory=dict, repr=False, compare=False)   # per module: view()'s memo
+    _shadows: dict = field(default_factory=dict, repr=False, compare=False)  # (module, place) -> shadow
 
-    # --- coordinates --------------------------------------------------------
+    def _view(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> View:
+        key = _key(module, placements, extra)
+        memo = self._memo
+        found = memo.pop(key, None)
+        if found is None:
+            if len(memo) >= _MEMO_SIZE:   # least recently used out (dicts keep insertion order)
+                del memo[next(iter(memo))]
+            found = self._build(module, placements, extra)
+        memo[key] = found
+        return found
 
-    def centre(self, p: Point) -> Point:
-        """World point of interest -> virtual footprint centre."""
-        m = self.module
-        return self.frame.to_virtual((p[0] - m.tool[0], p[1] - m.tool[1]))
+    def _build(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]]) -> View:
+        mods = self.modules
+        obstacles = [Obstacle(mods[mid], pl) for mid, pl in placements.items() if mid != module]
+        obstacles.extend(Obstacle(mods[mid], sw) for mid, sw in extra if mid != module)
+        return view(self.workspace, mods[module], obstacles, self._parts_of(module))
 
-    def point_of_interest(self, c: Point) -> Point:
-        """Virtual footprint centre -> world point of interest."""
-        x, y = self.frame.to_world(c)
-        return (x + self.module.tool[0], y + self.module.tool[1])
+    def _parts_of(self, module: str) -> dict:
+        """view()'s memo of the obstacles' contributions for one planning module."""
+        parts = self._parts.setdefault(module, {})
+        if len(parts) >= 4 * _MEMO_SIZE:
+            parts.clear()
+        return parts
 
-    def via(self, u: float | Point, v: float | Point) -> Point:
-        """The world point of interest whose virtual centre is (u, v).
+    def inside(self, module: str, at: Point) -> bool:
+        return self.modules[module].fits(self.workspace, at)
 
-        Either coordinate may be given as a world point of interest that has
-        it (a path's start or goal): that point's world coordinate is then
-        copied, not mapped there and back, so a path's ends are exactly the
-        start and the goal and its segments exactly axis-parallel where they
-        should be. A number is a virtual coordinate, mapped back once."""
-        fr, tool = self.frame, self.module.tool
-        out = [0.0, 0.0]
-        for k, given in ((0, u), (1, v)):
-            axis = fr.world_axis(k)
-            out[axis] = (given[axis] if isinstance(given, tuple)
-                         else fr.coordinate_to_world(k, given) + tool[axis])
-        return (out[0], out[1])
+    def plan(self, module: str, start: Point, goal: Point, placements: Placements,
+             straight_line: bool = False) -> Plan:
+        return plan(self._view(module, placements), start, goal, self.profile, straight_line=straight_line)
 
-    def reachable(self, c: Point) -> bool:
-        """The footprint at virtual centre c lies inside the workspace."""
-        return _inside(c, self.xmin, self.xmax, self.ymin, self.ymax)
+    def path_free(self, module: str, path: Sequence[Point], placements: Placements) -> bool:
+        # A view of this world already built answers at once; otherwise the
+        # obstacles are asked one by one, and no view is built for a world
+        # (moves in progress, their paths shrinking) that will not recur.
+        found = self._memo.get(_key(module, placements))
+        if found is not None:
+            return found.path_free(path)
+        mods = self.modules
+        return path_clear(self.workspace, mods[module], [Obstacle(mods[mid], pl) for mid, pl in placements.items()],
+                          path, self._parts_of(module))
 
-    # --- queries in world coordinates ---------------------------------------
+    def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
+        return self._view(module, placements).hits(path)
 
-    def point_free(self, p: Point) -> bool:
-        c = self.centre(p)
-        return self.reachable(c) and c[1] <= self.contour.value_at(_clamp(c[0], self)) + LENGTH
+    def clash(self, module: str, at: Point, other: str, other_at: Point) -> bool:
+        return self._shadow(module, at).overlaps(self._shadow(other, other_at))
 
-    def path_free(self, points: Sequence[Point]) -> bool:
-        cs = [self.centre(p) for p in points]
-        return all(self.reachable(c) for c in cs) and self.contour.path_free(cs)
+    def _shadow(self, module: str, at: Point) -> Rect:
+        key = (module, at)
+        found = self._shadows.get(key)
+        if found is None:
+            if len(self._shadows) >= 16 * _MEMO_SIZE:
+                self._shadows.clear()
+            found = self._shadows[key] = self.modules[module].shadow(self.workspace, at)
+        return found
 
-    def hits(self, points: Sequence[Point]) -> tuple[str, ...]:
-        """The obstacle modules the path would hit (each tested on its own).
+    def displacement(self, module: str, at: Point, placements: Placements,
+                     clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:
+        # Reachable around the fixed modules: exactly when plan() would find a
+        # path there (§5: the place is free, and the contour does not drop
+        # below the lowest centre between here and there), asked of one
+        # running minimum instead of one plan per candidate place.
+        v = self._view(module, fixed)
+        s = v.centre(at)
+        if not v.reachable(s) or s[1] > v.contour.value_at(s[0]) + LENGTH:
+            return None
+        low = v.contour.minimum_from(s[0])
+        floor = v.ymin - LENGTH
+        for world in (placements, fixed):
+            for place in self._places(module, at, world, clear):
+                m = low(v.centre(place)[0])
+                if m >= floor or (m >= floor - 2 * LENGTH and self.plan(module, at, place, fixed).found):
+                    return place
+        return None
 
-        An obstacle's function is the minimum of its pieces (the ceiling
-        elsewhere), so the path is above it somewhere iff it is above one of
-        its pieces somewhere: each piece is tested alone, at the ends of the
-        interval it shares with each segment (both are linear there).
-        """
-        segments = _segments([self.centre(p) for p in points])
-        return tuple(mid for mid, runs in self.parts if _hit(segments, runs))
+    def _places(self, module: str, at: Point, placements: Placements,
+                clear: Sequence[tuple[str, Sweep]]) -> list[Point]:
+        """Candidate resting places that clear ``placements`` and ``clear``, nearest first.
 
-    def splitters(self, x0: float, x1: float) -> tuple[str, ...]:
-        """Obstacles whose contour dips below the lowest reachable centre between x0 and x1 (virtual).
-
-        Each obstacle alone: one of its pieces goes below ``ymin`` where it
-        overlaps [x0, x1] (its limits at the ends of the overlap bound it,
-        the piece being linear).
-        """
-        lo, hi = min(x0, x1), max(x0, x1)
-        floor = self.ymin - LENGTH
-        out = []
-        for mid, parts in self.parts:
-            for run in parts:
-                if any(_dips(piece, lo, hi, floor) for piece in run):
-                    out.append(mid)
-                    break
-        return tuple(out)
-
-
-def _dips(piece: Piece, lo: float, hi: float, floor: float) -> bool:
-    a, b, y0, y1 = piece
-    u, v = max(a, lo), min(b, hi)
-    if u > v or (u == v and not a < u < b):
-        return False
-    at = lambda x: y0 + (y1 - y0) * (x - a) / (b - a)
-    return min(at(u), at(v)) < floor
-
-
-def _above_run(seg: tuple[Point, Point], run: tuple[Piece, ...]) -> bool:
-    """The centre moving along seg rises above one obstacle run somewhere.
-
-    A run is contiguous pieces, open at its two ends and continuous at its
-    joints (a joint is inside the forbidden region, unlike the run's ends).
-    """
-    (px, py), (qx, qy) = seg
-    if px == qx:  # a vertical segment: compare with the run's value at px
-        if not run[0][0] < px < run[-1][1]:
-            return False
-        for a, b, y0, y1 in run:
-            if a <= px <= b:
-                return max(py, qy) > y0 + (y1 - y0) * (px - a) / (b - a) + LENGTH
-        return False
-    return any(_above(seg, piece) for piece in run)
-
-
-def _above(seg: tuple[Point, Point], piece: Piece) -> bool:
-    """The centre moving along a non-vertical seg rises above the piece (open interval) somewhere."""
-    (px, py), (qx, qy) = seg
-    a, b, y0, y1 = piece
-    if px > qx:
-        px, py, qx, qy = qx, qy, px, py
-    u, v = max(a, px), min(b, qx)
-    if u >= v:
-        return False
-    slope = (qy - py) / (qx - px)
-    for x in (u, v):
-        if py + slope * (x - px) > y0 + (y1 - y0) * (x - a) / (b - a) + LENGTH:
-            return True
-    return False
+        Candidates lie beside the contour's breakpoints, where an obstacle's
+        notch begins or ends: LENGTH outside the breakpoint, since notches
+        are narrowed by LENGTH (tolerance.py), so that a parked module
+        touches its neighbour at overlap 0, not at the collision threshold.
+        A candidate's height is its contour value (touching from below) or
+        the module's own height when that is free; coordinates it shares
+        with ``at`` are copied from it (no round trip)."""
+        # The world's view is the one the module's own plans use (memoised);
+        # the few swept paths to clear come in by one linear merge.
+        v = self._view(module, placements)
+        c = merge(v.contour, self._view(module, {}, clear).contour) if clear else v.contour
+        x, y = v.centre(at)
+        lo, hi = v.xmin, v.xmax
+        xs = {min(max(b + side, lo), hi) for b in c.xs for side in (-LENGTH, LENGTH)} | {lo, hi}
+        xs.discard(x)
+        candidates: list[tuple[float, int, Point]] = []
+        for k, bx in enumerate(sorted(xs) + [x]):
+            own = k == len(xs)   # the module's own x: it only retracts
+            top = min(y, c.value_at(min(max(bx, c.lo), c.hi)))
+            if top < v.ymin - LENGTH:
+                continue
+            stays = top >= y      # free at its own height: no retraction
+            h = y if stays else max(top, v.ymin)
+            # Retracting first: time to retract, then to move across.
+            cost = self.profile.segment_time(abs(y - h)) + self.profile.segment_time(abs(bx - x))
+            place = v.via(at if own else bx, at if stays else h)
+            candidates.append((cost, k, place))
+        candidates.sort()
+        return [p for _, _, p in candidates]
 
 
-def _clamp(x: float, view: View) -> float:
-    return min(max(x, view.contour.lo), view.contour.hi)
-
-
-def virtual_box(frame: Frame, workspace: Workspace, module: Module, at: Point) -> Box:
-    """The obstacle's shadow at ``at`` in ``frame``, as (a, b, c, d).
-
-    Built unclipped (footprint grown by the clearance, the cable side pushed
-    to its edge) so that it moves linearly with the module; clipping to the
-    workspace would change nothing any module inside could touch. Written
-    out (no Rect, no Frame methods) because view() calls it once per
-    obstacle and via point.
-    """
-    cl = workspace.clearance
-    sx, sy = (module.size[1], module.size[0]) if frame.b != 0 else module.size
-    ox, oy = sx / 2.0 + cl, sy / 2.0 + cl
-    x, y = at[0] - module.tool[0], at[1] - module.tool[1]
-    u = frame.a * x + frame.b * y + frame.tu
-    v = frame.c * x + frame.d * y + frame.tv
-    edge = frame.edge_to_virtual(module.cable)
-    return (min(u - ox, 0.0) if edge is Edge.WEST else u - ox,
-            max(u + ox, frame.width) if edge is Edge.EAST else u + ox,
-            min(v - oy, 0.0) if edge is Edge.SOUTH else v - oy,
-            max(v + oy, frame.height) if edge is Edge.NORTH else v + oy)
-
-
-def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle],
-         memo: dict | None = None) -> View:
-    """Build the planning module's view of the world; O(n log n) in the obstacles.
-
-    ``memo`` (optional, the caller's, one per planning module): each
-    obstacle's contribution by (obstacle, placement), which depends on
-    nothing else, so views of worlds that differ in a few modules share
-    the work for the rest."""
-    frame, hw, hh, xmin, xmax, ymin, ymax = _setting(workspace, module)
-    notches: list[tuple[float, float, float, str]] = []
-    sloped: list[Contour] = []
-    parts: list[tuple[str, tuple[tuple[Piece, ...], ...]]] = []
-    for ob in obstacles:
-        if ob.module.id == module.id:
-            continue
-        got = _part(frame, workspace, ob, hw, hh, ymax, memo)
-        notches.extend(got[0])
-        sloped.extend(got[1])
-        parts.append(got[2])
-    contour = flat_envelope(0.0, frame.width, ymax, notches)
-    if sloped:
-        contour = merge(contour, envelope(sloped))
-    return View(workspace, module, frame, hw, hh, xmin, xmax, ymin, ymax, contour, tuple(parts))
-
-
-def path_clear(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle], points: Sequence[Point],
-               memo: dict | None = None) -> bool:
-    """``view(workspace, module, obstacles, memo).path_free(points)``, without
-    building the contour: the path is free iff every point is reachable and
-    no obstacle is hit, each tested on its own (as :meth:`View.hits` does;
-    a test checks the two agree). O(n) in the obstacles, and it stops at the
-    first one hit: the question a move's start asks at every control cycle,
-    of a world that changes as modules move."""
-    frame, hw, hh, xmin, xmax, ymin, ymax = _setting(workspace, module)
-    tx, ty = module.tool
-    cs = [frame.to_virtual((p[0] - tx, p[1] - ty)) for p in points]
-    if not all(_inside(c, xmin, xmax, ymin, ymax) for c in cs):
-        return False
-    segments = _segments(cs)
-    return not any(_hit(segments, _part(frame, workspace, ob, hw, hh, ymax, memo)[2][1])
-                   for ob in obstacles if ob.module.id != module.id)
-
-
-def _inside(c: Point, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:
-    return (xmin - LENGTH <= c[0] <= xmax + LENGTH) and (ymin - LENGTH <= c[1] <= ymax + LENGTH)
-
-
-def _segments(cs: Sequence[Point]) -> list[tuple[Point, Point]]:
-    """A path's segments (a path of one point: a segment of no length)."""
-    return list(zip(cs, cs[1:])) if len(cs) > 1 else [(cs[0], cs[0])]
-
-
-def _hit(segments: Sequence[tuple[Point, Point]], runs: tuple[tuple[Piece, ...], ...]) -> bool:
-    """One obstacle's runs are hit by some segment."""
-    return any(_above_run(seg, run) for seg in segments for run in runs)
-
-
-def _setting(workspace: Workspace, module: Module) -> tuple[Frame, float, float, float, float, float, float]:
-    """The planning module's frame, collision half extents (clearance
-    included) and reachable centre box."""
-    frame = Frame.of(module.cable, workspace)
-    w, h = frame.size_to_virtual(module.size)
-    cl = workspace.clearance
-    return (frame, w / 2.0 + cl, h / 2.0 + cl, w / 2.0, frame.width - w / 2.0, h / 2.0, frame.height - h / 2.0)
-
-
-def _part(frame: Frame, workspace: Workspace, ob: Obstacle, hw: float, hh: float, ymax: float,
-          memo: dict | None) -> tuple[tuple, tuple, tuple]:
-    """One obstacle's contribution, from the memo when it is there."""
-    key = (ob.module.id, ob.placement)
-    got = memo.get(key) if memo is not None else None
-    if got is None:
-        got = _contribution(frame, workspace, ob.module, ob.placement, hw, hh, ymax)
-        if memo is not None:
-            memo[key] = got
-    return got
-
-
-def _contribution(frame: Frame, workspace: Workspace, m: Module, pl: Placement, hw: float, hh: float,
-                  ymax: float) -> tuple[tuple, tuple, tuple]:
-    """One obstacle's part of a view: its flat notches, its sloped contours,
-    and its pieces per segment (for hits)."""
-    lo, hi = 0.0, frame.width
-    # Touching within the one tolerance is no collision (tolerance.py): along
-    # x the obstacle is narrowed by LENGTH on each side here; along y the
-    # queries allow LENGTH above the contour.
-    hw = hw - LENGTH
-    if type(pl) is Stand:
-        left, right, val = notch(virtual_box(frame, workspace, m, pl.at), hw, hh)
-        return ((left, right, val, m.id),), (), (m.id, (((left, right, val, val),),))
-    notches, sloped, segments = [], [], []
-    boxes = [virtual_box(frame, workspace, m, p) for p in pl.path]
-    for b0, b1 in zip(boxes, boxes[1:]):
-        pieces = sweep_pieces(b0, b1, hw, hh)
-        segments.append(tuple(pieces))
-        if len(pieces) == 1:
-            a, b, v, _ = pieces[0]
-            notches.append((a, b, v, m.id))
-        else:
-            sloped.append(from_pieces(lo, hi, ymax, pieces, m.id))
-    if len(boxes) == 1:  # a "path" of one point: standing there
-        a, b, v = notch(boxes[0], hw, hh)
-        notches.append((a, b, v, m.id))
-        segments.append(((a, b, v, v),))
-    return tuple(notches), tuple(sloped), (m.id, tuple(segments))
+def _key(module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> tuple:
+    """The view memo's key: the planning module and its world."""
+    return (module, frozenset(placements.items()), tuple(extra))

@@ -27,7 +27,7 @@ from dataclasses import dataclass
 from enum import Enum
 
 from tether.model.tolerance import LENGTH
-from tether.model.geometry import View
+from tether.model.cspace import View
 from tether.model.kinematics import Profile, path_time
 from tether.model.world import Point
 

@@ -29,12 +29,12 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
-from tether.model.commitment import Blocked, find_commitment
+from tether.model.search import Blocked, find_commitment
 from tether.model.errors import InternalError
 from tether.model.events import Event
 from tether.model.kinematics import path_time
-from tether.model.planning import Geometry
-from tether.model.scheduler import (Commitment, Entry, Execute, Perspective, State, Status, Step, commit_move,
+from tether.model.geometry import Geometry
+from tether.model.scheduler import (Commitment, RequestRecord, Execute, Perspective, State, Status, Step, commit_move,
                                     note_waiting, passed_over, placements, reject_request, start_move)
 
 PATIENCE = 10             # how often a module's oldest committable request may be passed over
@@ -53,13 +53,13 @@ class Action:
     reason: str | None = None
 
 
-def contention(geo: Geometry, entry: Entry, queued: list[Entry]) -> int:
+def contention(geo: Geometry, entry: RequestRecord, queued: list[RequestRecord]) -> int:
     """How many of the other modules' ``queued`` requests head for a place
     that clashes with ``entry``'s destination."""
     return sum(1 for q in queued if _rivals(geo, entry, q))
 
 
-def _rivals(geo: Geometry, e: Entry, q: Entry) -> bool:
+def _rivals(geo: Geometry, e: RequestRecord, q: RequestRecord) -> bool:
     """Requests of two modules whose destinations clash."""
     return q.module != e.module and geo.clash(e.module, e.to, q.module, q.to)
 
@@ -77,10 +77,10 @@ class Clashes:
 
     def __init__(self) -> None:
         self.pairs: dict[str, set[str]] = {}                 # rid -> its rivals' ids
-        self.by_module: dict[str, dict[str, Entry]] = {}     # the indexed requests, per module
+        self.by_module: dict[str, dict[str, RequestRecord]] = {}     # the indexed requests, per module
         self.seen: set[str] = set()                          # every id looked at, queued or not
 
-    def update(self, geo: Geometry, requests: Mapping[str, Entry]) -> Mapping[str, Entry]:
+    def update(self, geo: Geometry, requests: Mapping[str, RequestRecord]) -> Mapping[str, RequestRecord]:
         """Index the queued requests not seen yet; forget those gone from
         ``requests``. Returns ``requests``, for :meth:`count`.
 
@@ -123,7 +123,7 @@ class Clashes:
             for group in self.by_module.values():
                 group.pop(rid, None)
 
-    def count(self, entry: Entry, requests: Mapping[str, Entry]) -> int:
+    def count(self, entry: RequestRecord, requests: Mapping[str, RequestRecord]) -> int:
         return sum(1 for r in self.pairs.get(entry.id, ()) if requests[r].status is Status.QUEUED)
 
 
@@ -167,7 +167,7 @@ def enabled_actions(state: State, geo: Geometry, now: float) -> list[Action]:
     out += [Action("StartMove", move=vid) for vid, mv in state.moves.items()
             if mv.started is None and startable(state, geo, vid, now)]
     for e in state.queued():
-        if e.id in state.serviceable(e.module) and state.units[e.module].move is None:
+        if e.id in state.serviceable(e.module) and state.modules[e.module].move is None:
             c = find_commitment(state, geo, e.id, now)
             if not isinstance(c, Blocked):
                 out.append(Action("CommitMove", request=e.id, commitment=c))
@@ -185,7 +185,7 @@ def apply(state: State, action: Action, now: float, geo: Geometry) -> Step:
 
 
 def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo: dict | None = None,
-            choose: Callable[[list[tuple[Entry, Commitment]]], int] | None = None, window: int = WINDOW,
+            choose: Callable[[list[tuple[RequestRecord, Commitment]]], int] | None = None, window: int = WINDOW,
             patience: int = PATIENCE, weight: float = CONTENTION_WEIGHT) -> Step:
     """Take enabled actions by the policy until none is left (one control cycle).
 
@@ -234,7 +234,7 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
     return Step(state, tuple(events), tuple(commands))
 
 
-Choice = tuple[Entry, Commitment]
+Choice = tuple[RequestRecord, Commitment]
 
 
 def _committable(state: State, geo: Geometry, now: float, memo: dict | None,
@@ -249,7 +249,7 @@ def _committable(state: State, geo: Geometry, now: float, memo: dict | None,
     cost, not the length of every queue."""
     out: dict[str, list[Choice]] = {}
     notes: dict[str, tuple[str, tuple[str, ...]]] = {}
-    for mid, u in state.units.items():
+    for mid, u in state.modules.items():
         if u.move is not None:
             continue
         starting = 0
@@ -268,7 +268,7 @@ def _committable(state: State, geo: Geometry, now: float, memo: dict | None,
     return note_waiting(state, notes), ordered
 
 
-def _pick(state: State, options: list[Choice], clashes: Callable[[Entry], int], window: int,
+def _pick(state: State, options: list[Choice], clashes: Callable[[RequestRecord], int], window: int,
           patience: int, weight: float) -> Choice:
     """A module's choice among its committable requests (oldest first): the
     oldest once passed over ``patience`` times; else the cheapest that can

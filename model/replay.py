@@ -48,13 +48,13 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from tether.model.attributes import Attribute
-from tether.model.commitment import Blocked, find_commitment
+from tether.model.search import Blocked, find_commitment
 from tether.model.events import (NAMES, Cancel, Commit, Complete, EventError, Leave, Notify, Quiesce, Reject,
                                  Start, Submit, from_json)
 from tether.model.kinematics import path_time, position_at
-from tether.model.planning import ContourGeometry
+from tether.model.geometry import ContourGeometry
 from tether.model.policy import startable
-from tether.model.scheduler import (FINISHED, WORLD, Commitment, Entry, Move, Perspective, State, Status,
+from tether.model.scheduler import (FINISHED, WORLD, Commitment, RequestRecord, Move, Perspective, State, Status,
                                     cancel_request, commit_move, complete_move, displacement_refusal,
                                     initial_state, leave_process, placements, reject_request, start_move,
                                     submit_request)
@@ -262,7 +262,7 @@ class _Replay:
         ws, profile = self.scenario.workspace, self.state.profile
         moving = {mv.module for mv in running}
         still = [(mid, self.scenario.module(mid).shadow(ws, u.at))
-                 for mid, u in self.state.units.items() if mid not in moving]
+                 for mid, u in self.state.modules.items() if mid not in moving]
         n = max(1, math.ceil((end - t0) / SAMPLE))
         for k in range(1, n + 1):
             t = end if k == n else t0 + k * SAMPLE
@@ -293,7 +293,7 @@ class _Replay:
 
     # -- ids -------------------------------------------------------------------
 
-    def _entry(self, here: _Here, trace_rid: str) -> Entry:
+    def _entry(self, here: _Here, trace_rid: str) -> RequestRecord:
         rid = self.requests.get(trace_rid)
         if rid is None:
             raise here.broken(f"unknown request {trace_rid}")
@@ -315,7 +315,7 @@ class _Replay:
 
     def _world_move(self, ev: Complete) -> str | None:
         """Another implementation's id for a motion under way at time 0."""
-        u = self.state.units.get(ev.module)
+        u = self.state.modules.get(ev.module)
         mv = self.state.moves.get(u.move) if u is not None and u.move is not None else None
         if mv is not None and mv.request == WORLD and mv.id not in self.moves.values():
             return mv.id
@@ -380,7 +380,7 @@ class _Replay:
         e = self._entry(here, trace_rid)
         if e.id in self.undecided and self.undecided[e.id][1]:
             raise here.broken(f"committed an illegal request ({self.undecided[e.id][1]})")
-        u = self.state.units.get(module)
+        u = self.state.modules.get(module)
         if u is None:
             raise here.broken(f"unknown module {module}")
         if not self.cascade:
@@ -401,13 +401,13 @@ class _Replay:
         chain, self.cascade = self.cascade + [link], []
         self._commit_chain(here, e, chain, precedence, t)
 
-    def _displacement(self, here: _Here, e: Entry, link: _Link) -> None:
+    def _displacement(self, here: _Here, e: RequestRecord, link: _Link) -> None:
         # The model's rule, checked at the displacement's own event.
         why = displacement_refusal(self.state, e, link.module, [prev.module for prev in self.cascade])
         if why:
             raise here.broken(why)
 
-    def _commit_chain(self, here: _Here, e: Entry, chain: list[_Link], precedence: int, t: float) -> None:
+    def _commit_chain(self, here: _Here, e: RequestRecord, chain: list[_Link], precedence: int, t: float) -> None:
         immediate = e.has(Attribute.IMMEDIATE)
         commitment = Commitment(tuple((link.module, link.path) for link in chain), start_now=immediate,
                                 step=3 if len(chain) > 1 else 2)
@@ -467,7 +467,7 @@ class _Replay:
         step = complete_move(self.state, vid, t)
         if not step.enabled:
             raise here.broken(step.why)
-        expected = step.state.units[mv.module].owner
+        expected = step.state.modules[mv.module].owner
         if owner != expected:
             raise here.broken(f"wrong owner after the move: {owner!r}, the rules give {expected!r}")
         self.state = step.state

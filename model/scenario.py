@@ -25,7 +25,7 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import TypeVar
 
 from tether.model.errors import ScenarioError
-from tether.model.geometry import Obstacle, Stand, Sweep, path_clear
+from tether.model.cspace import Obstacle, Stand, Sweep, path_clear
 from tether.model.kinematics import Profile
 from tether.model.tolerance import LENGTH, same_point
 from tether.model.world import Edge, Module, Point, Rect, Request, Scenario, Workspace

@@ -8,7 +8,7 @@ Step`` that either is not enabled (``Step.enabled`` is False, with the
 reason) or returns the new state, the trace events and the controller
 commands it implies. The parameters are explicit, as in the spec: which
 request, which move, which commitment (the chain of paths found by
-:mod:`tether.model.commitment`). *Choosing* among enabled actions is the
+:mod:`tether.model.search`). *Choosing* among enabled actions is the
 policy's job (:mod:`tether.model.policy`), kept apart so the conformance
 tests can enumerate every enabled action.
 
@@ -27,13 +27,13 @@ from enum import Enum
 
 from tether.model.attributes import Attribute, parse_attributes
 from tether.model.events import Cancel, Commit, Complete, Event, Leave, Notify, Reject, Start, Submit
-from tether.model.geometry import Placement, Stand, Sweep
+from tether.model.cspace import Placement, Stand, Sweep
 from tether.model.kinematics import Profile, path_time, position_at, remaining_path
 from tether.model.tolerance import same_point
 from tether.model.world import Point, Request, Scenario
 
 if TYPE_CHECKING:
-    from tether.model.planning import Geometry
+    from tether.model.geometry import Geometry
 
 
 class Status(str, Enum):
@@ -83,7 +83,7 @@ class Move:
 
 
 @dataclass(frozen=True, slots=True)
-class Entry:
+class RequestRecord:
     """A request as the scheduler keeps it."""
 
     id: str
@@ -104,7 +104,7 @@ class Entry:
 
 
 @dataclass(frozen=True, slots=True)
-class Unit:
+class ModuleRecord:
     """A module's scheduling record."""
 
     id: str
@@ -117,8 +117,8 @@ class Unit:
 
 @dataclass(frozen=True, slots=True)
 class State:
-    units: Mapping[str, Unit]
-    requests: Mapping[str, Entry]
+    modules: Mapping[str, ModuleRecord]
+    requests: Mapping[str, RequestRecord]
     moves: Mapping[str, Move]
     profile: Profile
     precedence: int = 0               # the global index: the last one given out (§3.3.2)
@@ -130,35 +130,35 @@ class State:
     # --- derived ------------------------------------------------------------
 
     def module_state(self, module: str) -> ModuleState:
-        u = self.units[module]
+        u = self.modules[module]
         if u.move is not None:
             return ModuleState.MOVING if self.moves[u.move].started is not None else ModuleState.COMMITTED
         return ModuleState.WAITING if self.serviceable(module) else ModuleState.IDLE
 
     def serviceable(self, module: str) -> tuple[str, ...]:
         """The queued requests for the module that may be serviced now (§3.2)."""
-        u = self.units[module]
+        u = self.modules[module]
         return u.owner_queue if u.owner is not None else u.others_queue
 
     def position(self, module: str, now: float) -> Point:
-        u = self.units[module]
+        u = self.modules[module]
         if u.move is not None:
             mv = self.moves[u.move]
             if mv.started is not None:
                 return position_at(self.profile, mv.path, now - mv.started)
         return u.at
 
-    def queued(self) -> list[Entry]:
+    def queued(self) -> list[RequestRecord]:
         """Every queued request, oldest first (from the queues: O(queued))."""
-        return sorted((self.requests[r] for u in self.units.values() for q in (u.owner_queue, u.others_queue)
+        return sorted((self.requests[r] for u in self.modules.values() for q in (u.owner_queue, u.others_queue)
                        for r in q), key=lambda e: e.seq)
 
-    def waiting_reason(self, entry: Entry) -> tuple[str, tuple[str, ...]]:
+    def waiting_reason(self, entry: RequestRecord) -> tuple[str, tuple[str, ...]]:
         """What a queued request waits for, and the modules (or owner) in the
         way. Derived where the module's state says it (busy with a move, owned
         by another process), so it is never stale; else what its last
         evaluation found."""
-        u = self.units.get(entry.module)
+        u = self.modules.get(entry.module)
         if u is not None and u.move is not None:
             return f"module {u.id} is busy", (u.id,)
         if u is not None and entry.id not in self.serviceable(u.id):
@@ -200,16 +200,16 @@ def initial_state(scenario: Scenario) -> State:
     progress since time 0, ahead of every request (precedence 0), which
     belongs to no request (``WORLD``).
     """
-    units, moves = {}, {}
+    modules, moves = {}, {}
     for m in scenario.modules:
         if m.path is None:
-            units[m.id] = Unit(m.id, m.at)
+            modules[m.id] = ModuleRecord(m.id, m.at)
             continue
         vid = f"v0-{m.id}"
         t = path_time(scenario.profile, m.path)
         moves[vid] = Move(vid, WORLD, m.id, m.path, 0, 0, 0.0, t, started=0.0)
-        units[m.id] = Unit(m.id, m.at, move=vid)
-    return State(units=units, requests={}, moves=moves, profile=scenario.profile)
+        modules[m.id] = ModuleRecord(m.id, m.at, move=vid)
+    return State(modules=modules, requests={}, moves=moves, profile=scenario.profile)
 
 
 # --- perspectives (§3.2) -----------------------------------------------------
@@ -218,7 +218,7 @@ def placements(state: State, perspective: Perspective, now: float, considered: M
                exclude: str | None = None) -> dict[str, Placement]:
     """Where every module (but ``exclude``) is taken to be in a perspective."""
     out: dict[str, Placement] = {}
-    for mid, u in state.units.items():
+    for mid, u in state.modules.items():
         if mid == exclude:
             continue
         mv = state.moves[u.move] if u.move is not None else None
@@ -237,14 +237,14 @@ def placements(state: State, perspective: Perspective, now: float, considered: M
 
 # --- legality (§3.2: illegal requests are discarded, never queued) ------------
 
-def illegal(state: State, entry: Entry, inside) -> str | None:
+def illegal(state: State, entry: RequestRecord, inside) -> str | None:
     """Why a request can never be served, or None. ``inside(module, at)`` is geometry's."""
-    if entry.module not in state.units:
+    if entry.module not in state.modules:
         return f"unknown module {entry.module!r}"
     if not inside(entry.module, entry.to):
         return "destination outside the workspace"
     if entry.has(Attribute.RELEASE):
-        u = state.units[entry.module]
+        u = state.modules[entry.module]
         acquiring = any(e.process == entry.process and e.module == entry.module and e.has(Attribute.ACQUIRE)
                         and e.status in (Status.QUEUED, Status.COMMITTED, Status.MOVING)
                         for e in state.requests.values())
@@ -253,7 +253,7 @@ def illegal(state: State, entry: Entry, inside) -> str | None:
     return None
 
 
-def ownership_order(state: State, module: str) -> tuple[Entry, ...]:
+def ownership_order(state: State, module: str) -> tuple[RequestRecord, ...]:
     """The queued and planned acquire and release requests for the module,
     in the order they were sent (pending, immediate ones are never in it).
     spec: ownershipOrder"""
@@ -263,7 +263,7 @@ def ownership_order(state: State, module: str) -> tuple[Entry, ...]:
                         key=lambda e: e.seq))
 
 
-def earlier_ownership(state: State, entry: Entry) -> tuple[str, ...]:
+def earlier_ownership(state: State, entry: RequestRecord) -> tuple[str, ...]:
     """For an acquire or release request, those of its process for its
     module sent before it and not yet done; () for any other request. A
     process's ownership requests take effect in the order it sent them:
@@ -276,7 +276,7 @@ def earlier_ownership(state: State, entry: Entry) -> tuple[str, ...]:
                  if e.seq < entry.seq and e.process == entry.process)
 
 
-def ownership(e: Entry) -> bool:
+def ownership(e: RequestRecord) -> bool:
     """spec: Ownership"""
     return e.has(Attribute.ACQUIRE) or e.has(Attribute.RELEASE)
 
@@ -300,7 +300,7 @@ def submit_request(state: State, request: Request, now: float, inside) -> Step:
     elif rid in state.requests:
         return disabled(state, f"a request named {rid} exists already")
     attrs = parse_attributes(request.attributes)
-    entry = Entry(rid, state.next_request, request.process, request.module, request.to,
+    entry = RequestRecord(rid, state.next_request, request.process, request.module, request.to,
                   attrs if not isinstance(attrs, str) else frozenset(), tuple(request.attributes),
                   Status.PENDING, reason=attrs if isinstance(attrs, str) else None)
     if entry.reason is None:
@@ -309,7 +309,7 @@ def submit_request(state: State, request: Request, now: float, inside) -> Step:
     base = replace(state, requests={**state.requests, rid: entry}, next_request=state.next_request + 1)
     if entry.reason is not None or entry.has(Attribute.IMMEDIATE):
         return Step(replace(base, inbox=state.inbox + (rid,)), (event,))
-    u = state.units[entry.module]
+    u = state.modules[entry.module]
     if u.owner is not None and u.owner == entry.process:
         u = replace(u, owner_queue=u.owner_queue + (rid,))
         entry = replace(entry, status=Status.QUEUED)
@@ -319,7 +319,7 @@ def submit_request(state: State, request: Request, now: float, inside) -> Step:
         entry = replace(entry, status=Status.QUEUED,
                         reason=f"module {u.id} is owned by {u.owner}" if owned else None,
                         blockers=(f"owner {u.owner}",) if owned else ())
-    return Step(replace(base, units={**state.units, u.id: u}, requests={**base.requests, rid: entry}), (event,))
+    return Step(replace(base, modules={**state.modules, u.id: u}, requests={**base.requests, rid: entry}), (event,))
 
 
 def reject_request(state: State, rid: str, reason: str, now: float) -> Step:
@@ -367,7 +367,7 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float, geo:
         return disabled(state, "an immediate request commits only a move that starts now")
     if not commitment.chain or commitment.chain[-1][0] != e.module:
         return disabled(state, "the commitment does not end with the request's own move")
-    root = state.units[e.module]
+    root = state.modules[e.module]
     if root.move is not None:
         return disabled(state, f"module {e.module} already has a planned move")
     if root.owner is not None and root.owner != e.process:
@@ -385,13 +385,13 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float, geo:
             return disabled(state, why)
         displaced.append(mid)
     for mid, path in commitment.chain:
-        if not same_point(path[0], state.units[mid].at):
+        if not same_point(path[0], state.modules[mid].at):
             return disabled(state, f"the path for {mid} does not start where it is")
     why = own_path_refusal(e, commitment.chain[-1][1]) or chain_refusal(state, commitment, now, geo)
     if why:
         return disabled(state, why)
     precedence = state.precedence - 1
-    units, moves = dict(state.units), dict(state.moves)
+    modules, moves = dict(state.modules), dict(state.moves)
     events: list[Event] = []
     commands: list[Execute] = []
     n = state.next_move
@@ -409,7 +409,7 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float, geo:
         mv = Move(vid, rid, mid, tuple(path), precedence, rank, start, start + path_time(state.profile, path), started)
         finish = mv.predicted_finish
         moves[vid] = mv
-        units[mid] = replace(units[mid], move=vid)
+        modules[mid] = replace(modules[mid], move=vid)
         ids.append(vid)
         events.append(Commit(now, vid, rid, mid, mv.path, precedence, rank, mv.predicted_start, mv.predicted_finish))
         if started is not None:
@@ -417,10 +417,10 @@ def commit_move(state: State, rid: str, commitment: Commitment, now: float, geo:
             commands.append(Execute(mid, vid, mv.path))
     status = Status.MOVING if commitment.start_now else Status.COMMITTED
     entry = replace(e, status=status, reason=None, blockers=(), moves=tuple(ids))
-    root_u = units[e.module]
-    units[e.module] = replace(root_u, owner_queue=_without(root_u.owner_queue, rid),
+    root_u = modules[e.module]
+    modules[e.module] = replace(root_u, owner_queue=_without(root_u.owner_queue, rid),
                               others_queue=_without(root_u.others_queue, rid))
-    new = replace(state, units=units, moves=moves, requests={**state.requests, rid: entry},
+    new = replace(state, modules=modules, moves=moves, requests={**state.requests, rid: entry},
                   precedence=precedence, next_move=n, inbox=_without(state.inbox, rid))
     return Step(new, tuple(events), tuple(commands))
 
@@ -455,11 +455,11 @@ def chain_refusal(state: State, commitment: Commitment, now: float, geo: Geometr
     return None
 
 
-def displacement_refusal(state: State, e: Entry, module: str, displaced: list[str]) -> str | None:
+def displacement_refusal(state: State, e: RequestRecord, module: str, displaced: list[str]) -> str | None:
     """Why ``module`` may not be displaced for request ``e`` (§3.3.1: only
     modules with no planned move, not owned by another process; never for a
     non_disturbing request; once per cascade), or None."""
-    u = state.units.get(module)
+    u = state.modules.get(module)
     if u is None:
         return f"unknown module {module}"
     if e.has(Attribute.NON_DISTURBING):
@@ -473,7 +473,7 @@ def displacement_refusal(state: State, e: Entry, module: str, displaced: list[st
     return None
 
 
-def own_path_refusal(e: Entry, path: tuple[Point, ...]) -> str | None:
+def own_path_refusal(e: RequestRecord, path: tuple[Point, ...]) -> str | None:
     """Why ``path`` cannot be request ``e``'s own move (§3.1, §5), or None."""
     if len(path) > MAX_SEGMENTS + 1:
         return f"a path of {len(path) - 1} segments (at most {MAX_SEGMENTS})"
@@ -510,16 +510,16 @@ def complete_move(state: State, vid: str, now: float) -> Step:
     mv = state.moves.get(vid)
     if mv is None or mv.started is None:
         return disabled(state, f"move {vid} is not in progress")
-    units = dict(state.units)
-    u = replace(units[mv.module], at=mv.path[-1], move=None)
+    modules = dict(state.modules)
+    u = replace(modules[mv.module], at=mv.path[-1], move=None)
     moves = {k: v for k, v in state.moves.items() if k != vid}
     requests = dict(state.requests)
     e = requests.get(mv.request)
     events: list[Event] = []
     if e is None:  # a motion the world was already making
-        units[mv.module] = u
+        modules[mv.module] = u
         precedence = state.precedence if any(m.request != WORLD for m in moves.values()) else 0
-        return Step(replace(state, units=units, moves=moves, precedence=precedence),
+        return Step(replace(state, modules=modules, moves=moves, precedence=precedence),
                     (Complete(now, vid, mv.module, mv.path[-1], u.owner),))
     if e.module == mv.module:
         if e.has(Attribute.ACQUIRE) and e.process not in state.left:
@@ -530,14 +530,14 @@ def complete_move(state: State, vid: str, now: float) -> Step:
         elif e.has(Attribute.RELEASE) and u.owner == e.process:
             u = replace(u, owner=None, others_queue=_by_seq(requests, u.others_queue + u.owner_queue), owner_queue=())
         requests[e.id] = replace(e, status=Status.DONE, reason=None, blockers=())
-    units[mv.module] = u
+    modules[mv.module] = u
     events.append(Complete(now, vid, mv.module, mv.path[-1], u.owner))
     if e.module == mv.module and e.has(Attribute.NOTIFY):
         events.append(Notify(now, e.id, e.process))
     # Precedences are compared only among planned moves: with none left the
     # index starts afresh (spec: CompleteMove).
     precedence = state.precedence if moves and any(m.request != WORLD for m in moves.values()) else 0
-    new = replace(state, units=units, moves=moves, requests=requests, precedence=precedence)
+    new = replace(state, modules=modules, moves=moves, requests=requests, precedence=precedence)
     return Step(new, tuple(events))
 
 
@@ -580,7 +580,7 @@ def note_waiting(state: State, notes: Mapping[str, tuple[str, tuple[str, ...]]])
 FINISHED = (Status.DONE, Status.REJECTED, Status.CANCELLED)
 
 
-def retire(state: State, candidates: Iterable[str]) -> tuple[State, tuple[Entry, ...]]:
+def retire(state: State, candidates: Iterable[str]) -> tuple[State, tuple[RequestRecord, ...]]:
     """Finished requests (done, rejected, cancelled) among ``candidates``
     leave the state, with the entries that left: the caller keeps them (the
     trace, the journal). The state so holds only what is open, whatever the
@@ -608,28 +608,28 @@ def leave_process(state: State, process: str, now: float) -> Step:
     spec: LeaveProcess"""
     if process in state.left:
         return disabled(state, f"process {process} has left already")
-    units = dict(state.units)
+    modules = dict(state.modules)
     requests = dict(state.requests)
     events: list[Event] = [Leave(now, process)]
     for rid, e in sorted(state.requests.items(), key=lambda kv: kv[1].seq):
         if e.process == process and e.status in (Status.PENDING, Status.QUEUED):
             requests[rid] = replace(e, status=Status.CANCELLED, reason=f"process {process} left")
             events.append(Cancel(now, rid, process))
-    for mid, u in state.units.items():
+    for mid, u in state.modules.items():
         oq = tuple(r for r in u.owner_queue if requests[r].status is Status.QUEUED)
         xq = tuple(r for r in u.others_queue if requests[r].status is Status.QUEUED)
         if u.owner == process:
-            units[mid] = replace(u, owner=None, owner_queue=(), others_queue=_by_seq(requests, xq + oq))
+            modules[mid] = replace(u, owner=None, owner_queue=(), others_queue=_by_seq(requests, xq + oq))
         else:
-            units[mid] = replace(u, owner_queue=oq, others_queue=xq)
-    new = replace(state, units=units, requests=requests, left=state.left | {process},
+            modules[mid] = replace(u, owner_queue=oq, others_queue=xq)
+    new = replace(state, modules=modules, requests=requests, left=state.left | {process},
                   inbox=tuple(r for r in state.inbox if requests[r].status is Status.PENDING))
     return Step(new, tuple(events))
 
 
 # --- helpers -----------------------------------------------------------------
 
-def _by_seq(requests: Mapping[str, Entry], queue: tuple[str, ...]) -> tuple[str, ...]:
+def _by_seq(requests: Mapping[str, RequestRecord], queue: tuple[str, ...]) -> tuple[str, ...]:
     """A queue in the order its requests were sent (queues are sets in the
     spec; kept in order, the policy reads each module's oldest first)."""
     return tuple(sorted(queue, key=lambda r: requests[r].seq))
@@ -642,13 +642,13 @@ def _without(queue: tuple[str, ...], rid: str) -> tuple[str, ...]:
     return queue[:i] + queue[i + 1:]
 
 
-def _finish_request(state: State, e: Entry, status: Status, reason: str | None) -> State:
-    units = state.units
-    if e.module in units:
-        u = units[e.module]
+def _finish_request(state: State, e: RequestRecord, status: Status, reason: str | None) -> State:
+    modules = state.modules
+    if e.module in modules:
+        u = modules[e.module]
         if e.id in u.owner_queue or e.id in u.others_queue:
-            units = {**units, u.id: replace(u, owner_queue=_without(u.owner_queue, e.id),
+            modules = {**modules, u.id: replace(u, owner_queue=_without(u.owner_queue, e.id),
                                             others_queue=_without(u.others_queue, e.id))}
-    return replace(state, units=units, requests={**state.requests, e.id: replace(e, status=status, reason=reason)},
+    return replace(state, modules=modules, requests={**state.requests, e.id: replace(e, status=status, reason=reason)},
                    inbox=_without(state.inbox, e.id))
 

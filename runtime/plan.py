@@ -15,7 +15,7 @@ from dataclasses import replace
 
 from tether.model.attributes import Attribute
 from tether.model.errors import ScenarioError
-from tether.model.planning import ContourGeometry
+from tether.model.geometry import ContourGeometry
 from tether.model.scheduler import Perspective, initial_state, placements, submit_request
 from tether.model.world import Scenario
 
@@ -29,7 +29,7 @@ def plan_answer(scenario: Scenario) -> dict:
     entry = step.state.requests[step.events[0].request]
     if entry.reason is not None and entry.status.value == "pending":   # illegal: the scheduler's verdict
         return {"path": None, "reason": entry.reason}
-    u = state.units[entry.module]
+    u = state.modules[entry.module]
     if u.move is not None:
         return {"path": None, "reason": f"module {u.id!r} is moving (it has the rest of a path)"}
     world = placements(state, Perspective.COMMITTED, 0.0, exclude=u.id)

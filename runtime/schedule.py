@@ -16,10 +16,10 @@ from dataclasses import dataclass, field
 from tether.model.engine import Engine, Output, Settings
 from tether.model.errors import InternalError
 from tether.model.events import Event
-from tether.model.scheduler import Entry, State
+from tether.model.scheduler import RequestRecord, State
 from tether.model.world import Scenario
 from tether.runtime.clock import ManualClock
-from tether.runtime.controller import SimulatedController
+from tether.runtime.drivers.simulated import SimulatedController
 
 TICK = Settings().tick   # s of simulated time between control cycles while a committed move waits
 # A run ends when nothing moves and nothing can be decided: with every move
@@ -38,7 +38,7 @@ class Run:
     makespan: float
     cycles: int = 0              # control cycles run
     slowest: float = 0.0         # s of wall time of the slowest control cycle (a measurement, never compared)
-    requests: dict[str, Entry] = field(default_factory=dict)   # every request's last record, by id
+    requests: dict[str, RequestRecord] = field(default_factory=dict)   # every request's last record, by id
 
 
 def simulate(scenario: Scenario, settings: Settings = Settings()) -> Run:
@@ -49,7 +49,7 @@ def simulate(scenario: Scenario, settings: Settings = Settings()) -> Run:
     for mv in engine.state.moves.values():  # motions under way at time 0
         sim.execute(mv.module, list(mv.path), scenario.profile)
     events: list[Event] = []
-    finished: dict[str, Entry] = {}
+    finished: dict[str, RequestRecord] = {}
 
     def record(out: Output) -> Output:
         events.extend(out.events)

@@ -11,7 +11,7 @@
 (*                                                                         *)
 (* The planning operators (Shadow, Swept, PlanPath, DisplacementDestination*)
 (* and the displacement search Visit) are deterministic, so that the grid  *)
-(* geometry of the Python model (tether.model.grid) can mirror them        *)
+(* geometry of the Python model (tether.verify.grid) can mirror them        *)
 (* operator for operator; each says which function mirrors it.            *)
 (*                                                                         *)
 (* Next == Scheduler \/ Environment: the environment submits requests and  *)

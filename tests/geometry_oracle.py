@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import shapely
 
-from tether.model.geometry import Obstacle, Stand
+from tether.model.cspace import Obstacle, Stand
 from tether.model.world import Module, Point, Workspace
 
 

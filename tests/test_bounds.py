@@ -7,7 +7,7 @@ import math
 import random
 
 from tether.model.kinematics import Profile
-from tether.runtime.bounds import travel_bound
+from bench.bounds import travel_bound
 
 PROFILE = Profile.from_pairs([[2000, 400], [1000, 800]])
 

@@ -14,10 +14,11 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, rule
 
-import tether.model.commitment as commitment
+import tether.model.search as commitment
 import tether.model.policy as policy
 import tether.model.scheduler as scheduler
-from tether.runtime import conformance as C
+from tether.verify import conformance as C
+from tether.verify import spec_dir
 
 pytestmark = pytest.mark.skipif(shutil.which("java") is None, reason="TLC needs java")
 
@@ -31,7 +32,7 @@ def test_mc2_every_state_every_edge(mc2):
     report = C.check(mc2, "MC2")
     assert report.ok, "\n".join(report.problems)
     assert report.matched == report.edges > 0
-    recorded = {m["name"]: m for m in json.load(open(C.SPEC / "models.json"))["models"]}
+    recorded = {m["name"]: m for m in json.load(open(spec_dir() / "models.json"))["models"]}
     assert report.states == recorded["MC2"]["distinct_states"]
 
 
@@ -104,7 +105,7 @@ def test_a_cancel_that_leaves_the_request_queued_disagrees_with_the_spec(mcleave
         step = real(state, rid, process, now)
         if not step.enabled:
             return step
-        return dataclasses.replace(step, state=dataclasses.replace(step.state, units=state.units))
+        return dataclasses.replace(step, state=dataclasses.replace(step.state, modules=state.modules))
 
     monkeypatch.setattr(C, "cancel_request", cancel_but_keep_queued)
     report = C.check(mcleave, "MCLeave", limit=3)

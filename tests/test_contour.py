@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from tests.geometry_oracle import obstacle_region, overlap_area, shadow_poly, swept_region
 from tests.strategies import edges
 from tether.model.contour import Contour, envelope, envelope_incremental, flat_envelope, from_pieces, merge
-from tether.model.geometry import Obstacle, Stand, Sweep, path_clear, view
+from tether.model.cspace import Obstacle, Stand, Sweep, path_clear, view
 from tether.model.world import Edge, Module, Workspace
 from tether.model.tolerance import LENGTH
 from tests.strategies import reals
@@ -212,7 +212,7 @@ def test_touching_notches_leave_a_free_needle():
 
 
 def test_a_vertical_motion_through_a_sweep_joint_is_a_hit():
-    from tether.model.geometry import _above_run
+    from tether.model.cspace import _above_run
     run = ((0.0, 10.0, 5.0, 5.0), (10.0, 20.0, 5.0, 8.0))   # flat, then a slope: joined at x = 10
     assert _above_run(((10.0, 0.0), (10.0, 6.0)), run)       # rises above the joint value 5
     assert not _above_run(((10.0, 0.0), (10.0, 5.0)), run)   # touches it
@@ -251,7 +251,7 @@ def test_displacement_is_the_nearest_reachable_place(sc, data):
     (nearest first, clear of everybody, then of the fixed modules only) to
     which plan() finds a path around the fixed modules."""
     from tether.model.kinematics import Profile
-    from tether.model.planning import ContourGeometry
+    from tether.model.geometry import ContourGeometry
     ws, p, obstacles = sc
     mods = {p.id: p, **{ob.module.id: ob.module for ob in obstacles}}
     placements = {ob.module.id: ob.placement for ob in obstacles if isinstance(ob.placement, Stand)}

@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 from tests.geometry_oracle import obstacle_region, overlap_area, shadow_poly, swept_region
 from tests.test_contour import CLEAR, placed_point, scene
-from tether.model.geometry import Obstacle, Stand, view
+from tether.model.cspace import Obstacle, Stand, view
 from tether.model.kinematics import Profile
 from tether.model.planner import PlanStatus, plan
 from tether.model.tolerance import LENGTH

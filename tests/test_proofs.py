@@ -29,7 +29,7 @@ from tests.strategies import modules, workspaces  # noqa: E402
 from tether.model import frames as mframes  # noqa: E402
 from tether.model.contour import (Contour, flat_envelope, from_pieces, merge, notch,  # noqa: E402
                                   sweep_pieces)
-from tether.model.geometry import Obstacle, Stand, view, virtual_box  # noqa: E402
+from tether.model.cspace import Obstacle, Stand, view, virtual_box  # noqa: E402
 from tether.model.kinematics import Profile  # noqa: E402
 from tether.model.planner import plan  # noqa: E402
 from tether.model.tolerance import LENGTH  # noqa: E402
@@ -264,15 +264,15 @@ def test_in_progress_perspective_is_the_lemmas():
     """scheduler.placements gives every module the region start_safety assumes:
     swept (from where it is) if moving or committed ahead, else where it is."""
     sched = pytest.importorskip("tether.model.scheduler")
-    from tether.model.geometry import Sweep
+    from tether.model.cspace import Sweep
     path = lambda x: ((x, 100.0), (x, 300.0))
     cases = {  # module: (moving, committed, ahead of the considered move)
         "mv": (True, False, False), "ca": (False, True, True), "cb": (False, True, False), "id": (False, False, False)}
-    units, moves = {}, {}
+    records, moves = {}, {}
     considered = sched.Move("vk", "rk", "k", path(900.0), precedence=-2, rank=0,
                             predicted_start=0.0, predicted_finish=1.0)
     moves["vk"] = considered
-    units["k"] = sched.Unit("k", (900.0, 100.0), move="vk")
+    records["k"] = sched.ModuleRecord("k", (900.0, 100.0), move="vk")
     for i, (mid, (mov, com, ahead)) in enumerate(cases.items()):
         x = 100.0 + 200.0 * i
         if mov or com:
@@ -280,18 +280,18 @@ def test_in_progress_perspective_is_the_lemmas():
             moves[f"v{mid}"] = sched.Move(f"v{mid}", f"r{mid}", mid, path(x), precedence=prec, rank=0,
                                           predicted_start=0.0, predicted_finish=1.0,
                                           started=0.0 if mov else None)
-            units[mid] = sched.Unit(mid, (x, 100.0), move=f"v{mid}")
+            records[mid] = sched.ModuleRecord(mid, (x, 100.0), move=f"v{mid}")
         else:
-            units[mid] = sched.Unit(mid, (x, 100.0))
-    state = sched.State(units=units, requests={}, moves=moves, profile=PROFILE)
+            records[mid] = sched.ModuleRecord(mid, (x, 100.0))
+    state = sched.State(modules=records, requests={}, moves=moves, profile=PROFILE)
     got = sched.placements(state, sched.Perspective.IN_PROGRESS, 0.0, considered=considered, exclude="k")
     for mid, (mov, com, ahead) in cases.items():
         kind = start_safety.in_progress_region(mov, com, ahead)
         p = got[mid]
         if kind == "swept":
-            assert isinstance(p, Sweep) and p.path[0] == units[mid].at   # cur inside sw
+            assert isinstance(p, Sweep) and p.path[0] == records[mid].at   # cur inside sw
         else:
-            assert isinstance(p, Stand) and p.at == units[mid].at
+            assert isinstance(p, Stand) and p.at == records[mid].at
 
 
 # --- the proofs themselves ------------------------------------------------------------------

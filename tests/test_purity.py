@@ -24,3 +24,23 @@ def test_model_imports_only_pure_modules(path):
             continue
         for name in names:
             assert name in ALLOWED or name.startswith("tether.model"), f"{path.name} imports {name}"
+
+
+RUNTIME = pathlib.Path(__file__).resolve().parent.parent / "runtime"
+
+
+def _imports(path: pathlib.Path) -> list[str]:
+    tree = ast.parse(path.read_text(), filename=str(path))
+    out = []
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            out += [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            out.append(node.module or "")
+    return out
+
+
+@pytest.mark.parametrize("path", sorted(RUNTIME.rglob("*.py")), ids=lambda p: str(p.relative_to(RUNTIME)))
+def test_the_runtime_never_imports_the_verification_tooling_or_the_benchmarks(path):
+    for name in _imports(path):
+        assert not name.startswith(("tether.verify", "bench", "tests")), f"{path.name} imports {name}"

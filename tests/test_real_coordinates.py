@@ -127,7 +127,7 @@ def test_the_models_own_contacts_are_made_at_overlap_zero():
                   for m in doc["modules"]}
         moved = {e.module for e in run.events if type(e).__name__ == "Complete"}
         boxes = {mid: shadow(bodies[mid], u.at, ws["width"], ws["height"], ws["clearance"])
-                 for mid, u in run.state.units.items()}
+                 for mid, u in run.state.modules.items()}
         for a in moved:
             for b in boxes:
                 if b != a:

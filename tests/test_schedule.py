@@ -18,10 +18,10 @@ from tests.strategies import modules, workspaces
 from tether.model.engine import Engine
 from tether.model.kinematics import Profile
 from tether.model.tolerance import LENGTH
-from tether.model.planning import ContourGeometry
+from tether.model.geometry import ContourGeometry
 from tether.model.policy import Clashes, contention
 from tether.model.scenario import load_scenario
-from tether.model.scheduler import Entry, Status
+from tether.model.scheduler import RequestRecord, Status
 from tether.runtime.schedule import simulate
 
 PROFILE = [[2000, 400], [1000, 800]]
@@ -83,7 +83,7 @@ def test_the_farther_displacement_goes_first_and_takes_its_neighbour_along():
 
 
 def test_in_module_order_the_nearer_neighbour_would_block_the_farther(monkeypatch):
-    import tether.model.commitment as commitment
+    import tether.model.search as commitment
     monkeypatch.setattr(commitment._Cascade, "child_key", lambda self, o, place: self.order[o])
     ev = trace(SAME_EDGE)
     assert actions(ev, "Commit") == []
@@ -295,7 +295,7 @@ def test_contention_agrees_with_shapely(data):
     def place(m):
         w, h = m.size
         return (data.draw(st.floats(w / 2, ws.width - w / 2)), data.draw(st.floats(h / 2, ws.height - h / 2)))
-    queued = [Entry(f"r{k}", k, "p", mid, place(mods[mid]), frozenset(), (), Status.QUEUED)
+    queued = [RequestRecord(f"r{k}", k, "p", mid, place(mods[mid]), frozenset(), (), Status.QUEUED)
               for k, mid in enumerate(data.draw(st.lists(st.sampled_from(sorted(mods)), min_size=1, max_size=8)))]
     for e in queued:
         mine = shadow_poly(mods[e.module], ws, e.to)
@@ -315,7 +315,7 @@ def test_the_kept_clash_index_counts_as_contention_does(data):
     def place(m):
         w, h = m.size
         return (data.draw(st.floats(w / 2, ws.width - w / 2)), data.draw(st.floats(h / 2, ws.height - h / 2)))
-    pool = [Entry(f"r{k}", k, "p", mid, place(mods[mid]), frozenset(), (), Status.QUEUED)
+    pool = [RequestRecord(f"r{k}", k, "p", mid, place(mods[mid]), frozenset(), (), Status.QUEUED)
             for k, mid in enumerate(data.draw(st.lists(st.sampled_from(sorted(mods)), min_size=1, max_size=10)))]
     index = Clashes()
     lo = 0

@@ -50,7 +50,7 @@ def overlap(a, b) -> bool:
 
 def positions(state: State, t: float) -> dict:
     out = {}
-    for mid, u in state.units.items():
+    for mid, u in state.modules.items():
         mv = state.moves.get(u.move) if u.move else None
         if mv is not None and mv.started is not None:
             out[mid] = position_at(PROFILE, mv.path, t - mv.started)
@@ -225,7 +225,7 @@ class SchedulerMachine(RuleBasedStateMachine):
         if not waiting:
             return
         rest = {}
-        for mid, u in self.state.units.items():
+        for mid, u in self.state.modules.items():
             mv = self.state.moves.get(u.move) if u.move else None
             rest[mid] = mv.path[-1] if (mv is not None and mv.started is not None) else u.at
         assert any(self._viable(mv, rest) for mv in waiting), waiting
@@ -247,7 +247,7 @@ class SchedulerMachine(RuleBasedStateMachine):
         if not hasattr(self, "state"):
             return
         for mv in self.state.moves.values():
-            owner = self.state.units[mv.module].owner
+            owner = self.state.modules[mv.module].owner
             if owner is not None:
                 assert self.state.requests[mv.request].process == owner, (mv, owner)
 
@@ -272,7 +272,7 @@ class SchedulerMachine(RuleBasedStateMachine):
         """spec: LeftInv"""
         if not hasattr(self, "state"):
             return
-        for u in self.state.units.values():
+        for u in self.state.modules.values():
             assert u.owner not in self.state.left
         for e in self.state.requests.values():
             if e.process in self.state.left:
@@ -297,7 +297,7 @@ class SchedulerMachine(RuleBasedStateMachine):
             return
         assert not self.state.inbox
         for e in self.state.requests.values():
-            queues = [mid for mid, u in self.state.units.items() if e.id in u.owner_queue or e.id in u.others_queue]
+            queues = [mid for mid, u in self.state.modules.items() if e.id in u.owner_queue or e.id in u.others_queue]
             if e.status is Status.QUEUED:
                 assert queues == [e.module]
             else:
@@ -305,7 +305,7 @@ class SchedulerMachine(RuleBasedStateMachine):
             if e.status is Status.REJECTED:
                 assert e.reason
             if e.status in (Status.COMMITTED, Status.MOVING):
-                assert self.state.units[e.module].move in e.moves
+                assert self.state.modules[e.module].move in e.moves
 
     @invariant()
     def module_states_as_the_paper_defines(self):
@@ -313,7 +313,7 @@ class SchedulerMachine(RuleBasedStateMachine):
             return
         for mid in self.mods:
             s = self.state.module_state(mid)
-            u = self.state.units[mid]
+            u = self.state.modules[mid]
             if s is ModuleState.IDLE:
                 assert u.move is None and not self.state.serviceable(mid)
 
@@ -336,7 +336,7 @@ def test_an_acquire_under_way_when_its_process_leaves_takes_no_effect():
                                                 {"t": 0.1, "action": "Cancel", "request": "r2", "process": "p1"}]
     assert [e.id for e in out.retired] == ["r2"]               # withdrawn, and out of the state
     out = engine.completed("m1", (400.0, 150.0), 1.0)
-    assert engine.state.units["m1"].owner is None
+    assert engine.state.modules["m1"].owner is None
     assert [(e.id, e.status) for e in out.retired] == [("r1", Status.DONE)]
     with pytest.raises(EngineError, match="has left"):
         engine.submit(Request("p1", "m1", (200.0, 150.0)), 1.0)

@@ -17,15 +17,9 @@ from tether.model import kinematics as kin
 from tether.model.errors import TetherError
 from tether.model.kinematics import Profile
 from tether.runtime.clock import ClockError, ManualClock, MonotonicClock
-from tether.runtime.controller import (
-    BadPathError,
-    Completion,
-    Controller,
-    ControllerError,
-    ModuleMovingError,
-    SimulatedController,
-    UnknownModuleError,
-)
+from tether.runtime.drivers.controller import (BadPathError, Completion, Controller, ControllerError,
+                                               ModuleMovingError, UnknownModuleError)
+from tether.runtime.drivers.simulated import SimulatedController
 
 PROFILE = Profile.from_pairs([[2000, 400], [1000, 800]])
 PATH = [(200.0, 300.0), (600.0, 300.0), (600.0, 500.0)]

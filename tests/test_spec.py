@@ -17,7 +17,7 @@ from pathlib import Path
 import pytest
 
 from tether.model.errors import TetherError
-from tether.runtime import tlc
+from tether.verify import tlc
 
 SPEC = Path(__file__).resolve().parents[1] / "spec"
 MODELS = SPEC / "models.json"

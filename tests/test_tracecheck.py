@@ -6,7 +6,7 @@ import shutil
 
 import pytest
 
-from tether.runtime import tracecheck as T
+from tether.verify import tracecheck as T
 
 pytestmark = pytest.mark.skipif(shutil.which("java") is None, reason="TLC needs java")
 

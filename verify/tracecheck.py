@@ -19,8 +19,9 @@ import tempfile
 from pathlib import Path
 
 from tether.model.errors import TetherError
-from tether.runtime import tlc
-from tether.runtime.conformance import CONFIGURATIONS, SPEC, Setting, abstract, concretize, explore, successors
+from tether.verify import tlc
+from tether.verify import spec_dir
+from tether.verify.conformance import CONFIGURATIONS, Setting, abstract, concretize, explore, successors
 
 VARS = ("modulePos", "moduleOwner", "movePath", "moveStarted", "movePrec", "moveRequest",
         "ownerQueue", "othersQueue", "requestState", "precIndex", "notified", "requestAge", "ownershipOrder", "processLeft")
@@ -94,12 +95,13 @@ class TraceRejected(TetherError):
 
 def check_traces(name: str, traces: list[list[tuple]]) -> tlc.TLCResult:
     """Have TLC step through the traces with the spec's Next; raise if a step is not a Next step."""
-    cfg = (SPEC / f"{name}.cfg").read_text()
+    spec = spec_dir()
+    cfg = (spec / f"{name}.cfg").read_text()
     keep = [ln for ln in cfg.splitlines()
             if not ln.startswith(("INVARIANT", "PROPERTY", "SPECIFICATION", "INIT", "NEXT"))]
     work = Path(tempfile.mkdtemp(prefix="tether-trace-"))
     try:
-        for f in SPEC.glob("*.tla"):
+        for f in spec.glob("*.tla"):
             shutil.copy(f, work / f.name)
         (work / f"Trace{name}.tla").write_text(trace_module(name, traces))
         (work / f"Trace{name}.cfg").write_text("\n".join(keep) + "\nINIT TraceInit\nNEXT TraceNext\n")

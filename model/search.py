@@ -29,10 +29,10 @@ from __future__ import annotations
 from dataclasses import dataclass, replace
 
 from tether.model.attributes import Attribute
-from tether.model.geometry import Placement, Stand, Sweep
+from tether.model.cspace import Placement, Stand, Sweep
 from tether.model.planner import PlanStatus
-from tether.model.planning import Geometry
-from tether.model.scheduler import Commitment, Entry, Perspective, State, earlier_ownership, placements
+from tether.model.geometry import Geometry
+from tether.model.scheduler import Commitment, RequestRecord, Perspective, State, earlier_ownership, placements
 from tether.model.world import Point
 
 
@@ -74,12 +74,12 @@ _REFUSALS = "find_commitment refusals"   # their part of the caller's memo
 
 def _fingerprint(state: State) -> tuple:
     return tuple((mid, u.at, u.owner, state.moves[u.move].path[-1] if u.move else None)
-                 for mid, u in state.units.items())
+                 for mid, u in state.modules.items())
 
 
 def _find(state: State, geo: Geometry, rid: str, now: float) -> Commitment | Blocked:
     e = state.requests[rid]
-    u = state.units[e.module]
+    u = state.modules[e.module]
     if u.move is not None:
         return Blocked(f"module {e.module} is busy with move {u.move}", (e.module,))
     if u.owner is not None and u.owner != e.process:
@@ -121,13 +121,13 @@ def _without(pl: dict[str, Placement], mid: str) -> dict[str, Placement]:
 class _Cascade:
     """One displacement search (§3.3.1 step 3); holds the tree while it grows."""
 
-    def __init__(self, state: State, geo: Geometry, entry: Entry, static: dict[str, Placement]) -> None:
+    def __init__(self, state: State, geo: Geometry, entry: RequestRecord, static: dict[str, Placement]) -> None:
         self.state, self.geo, self.entry, self.static = state, geo, entry, static
         self.tree: set[str] = {entry.module}
         self.done: dict[str, Point] = {}
         self.chain: list[tuple[str, tuple[Point, ...]]] = []
         self.reserved: list[tuple[str, Sweep]] = []   # every path of the tree so far
-        self.order = {mid: k for k, mid in enumerate(state.units)}
+        self.order = {mid: k for k, mid in enumerate(state.modules)}
 
     def run(self, straight: bool, direct) -> Commitment | Blocked:
         path = self.visit(self.entry.module, self.entry.to, straight, direct)
@@ -141,7 +141,7 @@ class _Cascade:
         return {k: (Stand(self.done[k]) if k in self.done else v) for k, v in self.static.items() if k != exclude}
 
     def displaceable(self, mid: str) -> bool:
-        u = self.state.units[mid]
+        u = self.state.modules[mid]
         return (mid not in self.tree and u.move is None
                 and (u.owner is None or u.owner == self.entry.process))
 
@@ -151,7 +151,7 @@ class _Cascade:
 
     def why_fixed(self, mid: str) -> str:
         """Why a module may not be displaced for this request (§3.3.1)."""
-        u = self.state.units.get(mid)
+        u = self.state.modules.get(mid)
         if u is None:
             return f"{mid} is unknown"
         if mid in self.tree:
@@ -173,15 +173,15 @@ class _Cascade:
     def destination(self, o: str) -> Point | None:
         """Where to displace o now (spec: DisplacementDestination)."""
         world = self.world(o)
-        return self.geo.displacement(o, self.state.units[o].at, world, self.reserved, self.fixed(world))
+        return self.geo.displacement(o, self.state.modules[o].at, world, self.reserved, self.fixed(world))
 
     def child_key(self, o: str, place: Point) -> tuple[float, int]:
         """Children's order: farthest displacement first, then module order (spec: ChildKey)."""
-        at = self.state.units[o].at
+        at = self.state.modules[o].at
         return (-(abs(place[0] - at[0]) + abs(place[1] - at[1])), self.order[o])
 
     def visit(self, mid: str, goal: Point, straight: bool, direct=None) -> tuple[Point, ...] | Blocked:
-        geo, at = self.geo, self.state.units[mid].at
+        geo, at = self.geo, self.state.modules[mid].at
         world = self.world(mid)
         if direct is None:  # the root's was planned already (step 2, same world)
             direct = geo.plan(mid, at, goal, world, straight)

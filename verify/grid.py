@@ -15,7 +15,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from tether.model.geometry import Placement, Stand, Sweep
+from tether.model.cspace import Placement, Stand, Sweep
 from tether.model.planner import Plan, PlanStatus
 
 Cell = tuple[int, int]
@@ -146,7 +146,7 @@ class Grid:
 
 @dataclass(frozen=True, slots=True)
 class GridGeometry:
-    """The scheduler's Geometry (tether.model.planning.Geometry) on the spec's grid."""
+    """The scheduler's Geometry (tether.model.geometry.Geometry) on the spec's grid."""
 
     grid: Grid
 

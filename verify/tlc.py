@@ -25,7 +25,7 @@ whichever predecessor a worker expanded first, which is a race (TLC 2.15's
 Worker.writeState). A temporal property violation is compared by verdict
 alone: TLC checks liveness at wall-clock intervals during the search, so how
 far the search has got when it reports one depends on machine load.
-``python -m tether.runtime.tlc [--only NAME] [--fast] spec/models.json``
+``python -m tether.verify.tlc [--only NAME] [--fast] spec/models.json``
 runs them, prints a table and exits 1 on any difference; ``--record`` writes
 the measured compared figures (and the field, defaulting to every figure
 that can be deterministic) back instead of comparing them.
@@ -460,7 +460,7 @@ def _table(rows: list[tuple[str, ...]]) -> str:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="python -m tether.runtime.tlc",
+        prog="python -m tether.verify.tlc",
         description="Run TLC on the configurations in models.json and compare with the record.",
     )
     parser.add_argument("models", type=Path, help="path of spec/models.json")

@@ -28,17 +28,16 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from tether.model.attributes import Attribute, parse_attributes
-from tether.model.grid import Grid, GridGeometry
+from tether.verify.grid import Grid, GridGeometry
 from tether.model.kinematics import Profile
 from tether.model.policy import apply, enabled_actions
-from tether.model.scheduler import (Entry, Move, State, Status, Unit, cancel_request, complete_move, leave_process,
+from tether.model.scheduler import (RequestRecord, Move, State, Status, ModuleRecord, cancel_request, complete_move, leave_process,
                                     ownership_order,
                                     submit_request)
 from tether.model.world import Request
 from tether.model.errors import TetherError
-from tether.runtime import tlc
+from tether.verify import spec_dir, tlc
 
-SPEC = Path(__file__).resolve().parent.parent / "spec"
 CONFIGURATIONS = ("MC2", "MC3", "MCEdge", "MCOwn", "MCLeave")
 PROFILE = Profile.from_pairs([[1.0, 1.0]])   # times are irrelevant on the grid
 
@@ -179,11 +178,12 @@ def parse_dot(text: str, constants: Rec) -> Graph:
 
 def explore(name: str, progress=sys.stderr) -> Graph:
     """TLC on spec/<name>.tla with the constants of <name>.cfg, safety only, graph dumped."""
-    cfg = (SPEC / f"{name}.cfg").read_text()
+    spec = spec_dir()
+    cfg = (spec / f"{name}.cfg").read_text()
     keep = [ln for ln in cfg.splitlines() if not ln.startswith(("INVARIANT", "PROPERTY"))]
     work = Path(tempfile.mkdtemp(prefix="tether-conf-"))
     try:
-        for f in SPEC.glob("*.tla"):
+        for f in spec.glob("*.tla"):
             shutil.copy(f, work / f.name)
         (work / f"Conf{name}.tla").write_text(
             f"---- MODULE Conf{name} ----\nEXTENDS {name}\n"
@@ -252,7 +252,7 @@ _STATUS = {"queued": Status.QUEUED, "done": Status.DONE, "rejected": Status.REJE
 
 def concretize(s: dict, setting: Setting) -> State:
     """The model state that TLC state s describes."""
-    units, moves = {}, {}
+    records, moves = {}, {}
     for k in setting.modules:
         mid, i = str(k), k - 1
         path = tuple(tuple(c) for c in s["movePath"][i])
@@ -262,7 +262,7 @@ def concretize(s: dict, setting: Setting) -> State:
             moves[vid] = Move(vid, s["moveRequest"][i], mid, path, s["movePrec"][i], 0, 0.0, 0.0,
                               started=0.0 if s["moveStarted"][i] else None)
         owner = s["moduleOwner"][i]
-        units[mid] = Unit(mid, tuple(s["modulePos"][i]), None if owner == "nobody" else owner, vid,
+        records[mid] = ModuleRecord(mid, tuple(s["modulePos"][i]), None if owner == "nobody" else owner, vid,
                           tuple(sorted(s["ownerQueue"][i])), tuple(sorted(s["othersQueue"][i])))
     requests, inbox = {}, []
     # Sequence numbers: the ownership requests first, in the order they were
@@ -278,7 +278,7 @@ def concretize(s: dict, setting: Setting) -> State:
         attrs = parse_attributes(sorted(r["attrs"]))
         attrs = frozenset() if isinstance(attrs, str) else attrs
         if st == "committed":
-            own = units[str(r["module"])].move
+            own = records[str(r["module"])].move
             status = Status.MOVING if own and moves[own].started is not None and moves[own].request == rid \
                 else Status.COMMITTED
         elif st in ("illegal", "arrived"):
@@ -286,11 +286,11 @@ def concretize(s: dict, setting: Setting) -> State:
             inbox.append(rid)
         else:
             status = _STATUS[st]
-        requests[rid] = Entry(rid, seq + 1, r["process"], str(r["module"]), tuple(r["dest"]), attrs,
+        requests[rid] = RequestRecord(rid, seq + 1, r["process"], str(r["module"]), tuple(r["dest"]), attrs,
                               tuple(sorted(r["attrs"])), status,
                               reason="illegal" if st == "illegal" else None,
                               moves=tuple(v for v, mv in moves.items() if mv.request == rid))
-    return State(units, requests, moves, PROFILE, precedence=s["precIndex"], next_request=len(ranked) + 1,
+    return State(records, requests, moves, PROFILE, precedence=s["precIndex"], next_request=len(ranked) + 1,
                  next_move=len(moves) + 1, inbox=tuple(inbox), left=frozenset(s["processLeft"]))
 
 
@@ -298,7 +298,7 @@ def abstract(state: State, setting: Setting) -> tuple:
     """The abstraction function: a model state -> the spec's variables (canonical, hashable)."""
     mods = [str(k) for k in setting.modules]
     def move(mid):
-        u = state.units[mid]
+        u = state.modules[mid]
         return state.moves[u.move] if u.move else None
     req_state, notified = [], set()
     for rid in sorted(setting.requests):
@@ -315,14 +315,14 @@ def abstract(state: State, setting: Setting) -> tuple:
                 notified.add(rid)
         req_state.append((rid, st))
     return (
-        ("modulePos", tuple(tuple(int(c) for c in state.units[m].at) for m in mods)),
-        ("moduleOwner", tuple(state.units[m].owner or "nobody" for m in mods)),
+        ("modulePos", tuple(tuple(int(c) for c in state.modules[m].at) for m in mods)),
+        ("moduleOwner", tuple(state.modules[m].owner or "nobody" for m in mods)),
         ("movePath", tuple(tuple(tuple(int(c) for c in p) for p in move(m).path) if move(m) else () for m in mods)),
         ("moveStarted", tuple(bool(move(m) and move(m).started is not None) for m in mods)),
         ("movePrec", tuple(move(m).precedence if move(m) else 0 for m in mods)),
         ("moveRequest", tuple(move(m).request if move(m) else "none" for m in mods)),
-        ("ownerQueue", tuple(frozenset(state.units[m].owner_queue) for m in mods)),
-        ("othersQueue", tuple(frozenset(state.units[m].others_queue) for m in mods)),
+        ("ownerQueue", tuple(frozenset(state.modules[m].owner_queue) for m in mods)),
+        ("othersQueue", tuple(frozenset(state.modules[m].others_queue) for m in mods)),
         ("requestState", tuple(req_state)),
         ("precIndex", state.precedence),
         ("notified", frozenset(notified)),

@@ -1,4 +1,4 @@
-"""The demo cell: what `make run` shows until the daemon exists.
+"""The demo cell: what `make demo` shows (and `make run`, until the daemon exists).
 
 Eight modules with cables on all four edges of a 1200 x 900 mm platen, a few
 hundred requests from three processes (one of them takes two modules for
@@ -15,13 +15,15 @@ import random
 import sys
 from collections import defaultdict
 
-from tether.model.events import Commit, Complete, Reject, Start
-from tether.model.kinematics import Profile, path_time
-from tether.model.scenario import load_scenario
-from tether.model.scheduler import Status
-from tether.model.world import Scenario
-from tether.runtime.bounds import travel_bound
-from tether.runtime.schedule import Run, simulate
+sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__))))   # the repository
+
+from tether.model.events import Commit, Complete, Reject, Start  # noqa: E402
+from tether.model.kinematics import Profile, path_time  # noqa: E402
+from tether.model.scenario import load_scenario  # noqa: E402
+from tether.model.scheduler import Status  # noqa: E402
+from tether.model.world import Scenario  # noqa: E402
+from bench.bounds import travel_bound  # noqa: E402
+from tether.runtime.schedule import Run, simulate  # noqa: E402
 
 WIDTH, HEIGHT = 1200.0, 900.0
 PROFILE = [[2000, 400], [1000, 800]]
@@ -201,12 +203,12 @@ def picture(scenario: Scenario, run: Run, path: str) -> None:
             if isinstance(e, Commit) and e.module == m.id:
                 xs, ys = zip(*e.path)
                 ax.plot(xs, ys, color=color, alpha=0.18, linewidth=1)
-        at = run.state.units[m.id].at
+        at = run.state.modules[m.id].at
         s = m.shadow(ws, at)
         f = m.footprint(at)
         ax.add_patch(Rectangle((s.x0, s.y0), s.width, s.height, facecolor=color, alpha=0.18, edgecolor="none"))
         ax.add_patch(Rectangle((f.x0, f.y0), f.width, f.height, facecolor=color, edgecolor="#222", linewidth=1))
-        owner = run.state.units[m.id].owner
+        owner = run.state.modules[m.id].owner
         ax.text(at[0], at[1], m.id + (f"\n({owner})" if owner else ""), ha="center", va="center",
                 fontsize=9, color="white", weight="bold")
     ax.set_xlim(-20, ws.width + 20)

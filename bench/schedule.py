@@ -24,7 +24,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__)))) 
 
 from bench.workloads import PITCH, cell  # noqa: E402
 
-import tether.model.search as commitment  # noqa: E402
+import tether.model.search as search  # noqa: E402
 import tether.model.policy as policy  # noqa: E402
 from tether.model.scenario import load_scenario  # noqa: E402
 from bench import demo  # noqa: E402
@@ -64,7 +64,7 @@ def timed_decisions(doc: dict) -> tuple[list[float], list[float], object]:
     (the rest are answered by the memo of time-independent refusals)."""
     samples: list[float] = []
     fresh: list[float] = []
-    real, real_find = policy.find_commitment, commitment._find
+    real, real_find = policy.find_commitment, search._find
 
     def timed(*args, **kw):
         t0 = time.perf_counter()
@@ -78,11 +78,11 @@ def timed_decisions(doc: dict) -> tuple[list[float], list[float], object]:
         fresh.append(time.perf_counter() - t0)
         return out
 
-    policy.find_commitment, commitment._find = timed, timed_find
+    policy.find_commitment, search._find = timed, timed_find
     try:
         run = simulate(load_scenario(doc))
     finally:
-        policy.find_commitment, commitment._find = real, real_find
+        policy.find_commitment, search._find = real, real_find
     return samples, fresh, run
 
 

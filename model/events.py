@@ -1,4 +1,4 @@
-"""Trace events (DESIGN.md §8): one frozen value per scheduler or world action.
+"""Trace events (docs/design.md §8): one frozen value per scheduler or world action.
 
 Each event is named after the spec action it records (Submit for
 SubmitRequest, Commit for CommitMove, ...). One table, :data:`EVENTS`,

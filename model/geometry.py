@@ -1,4 +1,4 @@
-"""The scheduler's one window onto geometry (DESIGN.md §5).
+"""The scheduler's one window onto geometry (docs/design.md §5).
 
 The scheduler never touches contours or grids. It describes where every
 other module is taken to be (a placement per module: standing somewhere, or

@@ -1,6 +1,6 @@
-"""Replaying a trace through the model's own actions (DESIGN.md §6): the validator's core.
+"""Replaying a trace through the model's own actions (docs/design.md §6): the validator's core.
 
-Theory of operation. A trace (DESIGN.md §8) is a claim: "starting from the
+Theory of operation. A trace (docs/design.md §8) is a claim: "starting from the
 scenario's world, these steps happened at these times". The replay starts
 from :func:`~tether.model.scheduler.initial_state` and drives the model's
 own actions with the trace's parameters: Submit -> ``submit_request`` (which

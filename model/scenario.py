@@ -1,4 +1,4 @@
-"""Scenario documents (DESIGN.md §8) parsed into frozen world values.
+"""Scenario documents (docs/design.md §8) parsed into frozen world values.
 
 One small parser, written once and tested hard, instead of checks scattered
 over the code: every reader below takes the JSON value and its *path* in the

@@ -11,7 +11,7 @@ and the tests goes through this module, and there is one rule:
   where its module is, ends at its destination, a module has arrived. Two
   shadows *collide* when they overlap by more than ``LENGTH`` in both
   directions; overlapping by ``LENGTH`` or less in either direction is
-  *touching*, which is allowed (DESIGN.md §1: collisions need positive area).
+  *touching*, which is allowed (docs/design.md §1: collisions need positive area).
   A footprint may poke out of the workspace by up to ``LENGTH``.
 * **Times.** ``TIME = 1e-6`` s (one microsecond). Two instants within
   ``TIME`` are the same instant: a completion at the time the kinematics

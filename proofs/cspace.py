@@ -10,12 +10,12 @@ a point, and each obstacle forbids the region above a flat notch.
 
 With the one tolerance rule (tolerance.py: colliding is overlapping by more
 than L both ways), the same holds for the notch narrowed by L along x, with
-the centre allowed L above it along y: what geometry._contribution builds
+the centre allowed L above it along y: what cspace._contribution builds
 (``tolerant_notch``) and View.point_free tests.
 
 Two forms: the brief's (box inside the workspace, shadow unclipped), and the
 code's (view() builds the notch from the *unclipped* virtual box of
-geometry.virtual_box, while the shadows that really collide are clipped to the
+cspace.virtual_box, while the shadows that really collide are clipped to the
 workspace; the planning module is reachable, its footprint inside).
 """
 
@@ -33,7 +33,7 @@ from proofs.common import PY, Z3, Check, main
 
 
 def half_extents(w, h, cl):
-    """geometry.view: the planning module's half extents, clearance included."""
+    """cspace.view: the planning module's half extents, clearance included."""
     return (w / 2.0 + cl, h / 2.0 + cl)
 
 
@@ -66,7 +66,7 @@ def in_notch(x, y, n, B=PY):
 
 
 def tolerant_notch(box, hw, hh, L):
-    """What geometry._contribution builds for a standing obstacle: the notch
+    """What cspace._contribution builds for a standing obstacle: the notch
     with the planning module's half width narrowed by the tolerance
     (tolerance.LENGTH); a point is then free when y <= value + L."""
     return notch_formula(box, hw - L, hh)

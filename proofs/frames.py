@@ -11,7 +11,7 @@ rotation (det = +1), its own cable edge goes to v = 0, the workspace goes
 onto [0, W'] x [0, H'], to_world undoes to_virtual (and back), every world
 edge lands on the virtual edge the table names, and a footprint box of half
 sizes (hx, hy) centred at p lands on the box centred at to_virtual(p) with
-the half sizes size_to_virtual gives (what geometry.virtual_box relies on).
+the half sizes size_to_virtual gives (what cspace.virtual_box relies on).
 """
 
 from __future__ import annotations

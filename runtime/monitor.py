@@ -2,10 +2,10 @@
 
 The contour kernel decides where modules may go; this module only asks
 whether, at a given instant, two modules' shadows overlap. It shares no code
-with the kernel, the frames or the world model's shadow (DESIGN.md §7: the
+with the kernel, the frames or the world model's shadow (docs/design.md §7: the
 safety monitor must be independent of what it monitors): a shadow is
 computed here from the module's size, tool offset, cable edge and the
-workspace's clearance, straight from DESIGN.md §1, and positions come from
+workspace's clearance, straight from docs/design.md §1, and positions come from
 the closed-form kinematics of the moves as recorded (Commit paths, Start
 times). Only the tolerance rule is shared (tolerance.py), since the rule is
 what both sides must agree on.
@@ -39,7 +39,7 @@ class Body:
 
 def shadow(body: Body, at: tuple[float, float], width: float, height: float, clearance: float) -> Box:
     """The shadow box (x0, y0, x1, y1): footprint grown by the clearance,
-    extended to the cable edge, clipped to the workspace (DESIGN.md §1)."""
+    extended to the cable edge, clipped to the workspace (docs/design.md §1)."""
     cx, cy = at[0] - body.tool[0], at[1] - body.tool[1]
     x0, x1 = cx - body.size[0] / 2 - clearance, cx + body.size[0] / 2 + clearance
     y0, y1 = cy - body.size[1] / 2 - clearance, cy + body.size[1] / 2 + clearance
@@ -137,7 +137,7 @@ class Monitor:
                 return
 
     def feed(self, events: Iterable[Mapping]) -> list[Collision]:
-        """Replay trace events (DESIGN.md §8); the collisions found."""
+        """Replay trace events (docs/design.md §8); the collisions found."""
         for ev in events:
             self.advance(float(ev["t"]))
             action = ev["action"]

@@ -5,7 +5,7 @@ judged by the scheduler's own legality rule (submit_request), and the path
 is planned in the COMMITTED perspective (§3.2, scheduler.placements):
 moving modules sweep the rest of their path, standing modules stand. So
 `plan` answers what step 1 of §3.3.1 would find, by the same code. The
-answer is the JSON of DESIGN.md §8: ``{"path": [[x, y], ...]}`` or
+answer is the JSON of docs/design.md §8: ``{"path": [[x, y], ...]}`` or
 ``{"path": null, "reason": ...}``.
 """
 

@@ -4,7 +4,7 @@ All requests are submitted at time 0 in order; the reference model's
 policy drives the kinematic simulator under a manual clock that jumps from
 one event to the next (a completion, or the next control tick while
 modules move), so a run is deterministic and much faster than real time.
-The trace is the list of events of DESIGN.md §8; a last Quiesce event
+The trace is the list of events of docs/design.md §8; a last Quiesce event
 lists the requests still waiting when nothing can progress any more.
 """
 

@@ -1,7 +1,7 @@
 -------------------------- MODULE AbstractWorkcell --------------------------
 (***************************************************************************)
 (* What must hold in a shared tethered workcell, whatever the scheduler    *)
-(* does (paper §3.1, §3.2; DESIGN.md §1):                                  *)
+(* does (paper §3.1, §3.2; docs/design.md §1):                                  *)
 (*                                                                         *)
 (*  - modules never overlap: a stationary module occupies its shadow, a    *)
 (*    moving one the region it may sweep until it stops, and no two of     *)

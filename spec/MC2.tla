@@ -14,4 +14,7 @@ MCRequest ==
       [id |-> "r2", process |-> "p2", module |-> 2, dest |-> <<1, 0>>, attrs |-> {"simple"}],
       [id |-> "r3", process |-> "p2", module |-> 2, dest |-> <<3, 0>>, attrs |-> {"simple"}],
       [id |-> "r4", process |-> "p1", module |-> 1, dest |-> <<1, 1>>, attrs |-> {"immediate"}] }
+\* MC2Bug.cfg overrides the IN_PROGRESS check with this one (StartCheck <- NoCheck):
+\* committed moves start at once, to show that NoOverlapInv catches it.
+NoCheck(m) == TRUE
 =============================================================================

@@ -23,4 +23,7 @@ MCRequest ==
 \* alone, the release could go first and leave module 1 owned for good.)
 ReleasedLastInv ==
     requestState["a1"] = "done" /\ requestState["a3"] = "done" => moduleOwner[1] # "p1"
+\* MCOwnBug.cfg overrides the order of ownership requests with this one
+\* (InOrder <- AnyOrder), to show that ReleasedLastInv catches it.
+AnyOrder(r) == TRUE
 =============================================================================

@@ -1,6 +1,6 @@
 ------------------------------ MODULE Workcell ------------------------------
 (***************************************************************************)
-(* The motion scheduler of the SMALL workcell (paper §3; DESIGN.md §5, §6). *)
+(* The motion scheduler of the SMALL workcell (paper §3; docs/design.md).  *)
 (*                                                                         *)
 (* Geometry is abstracted to a Width x Height grid of cells: a module's    *)
 (* footprint is one cell, its shadow the footprint plus the strip of cells *)
@@ -33,8 +33,6 @@ CONSTANTS
     Request,      \* the potential requests: records [id, process, module, dest, attrs]
     Ageing,       \* TRUE: the ageing rule (a request passed over most often goes first); FALSE: the paper's pure availability rule
     Reissue,      \* TRUE: a process may send a request again once it is done or rejected (to exhibit starvation)
-    SkipInProgressCheck, \* fault injection for *Bug.cfg: TRUE starts committed moves without the IN_PROGRESS check
-    UnorderedOwnership,  \* fault injection for *Bug.cfg: TRUE serves acquire and release requests in any order
     Leaving,             \* TRUE: a process may leave at any time (LeaveProcess)
     Cancelling           \* TRUE: a process may withdraw a request not yet committed (CancelRequest)
 
@@ -58,12 +56,12 @@ ASSUME /\ Width \in Nat \ {0} /\ Height \in Nat \ {0}
        /\ \A r \in Request : /\ r.process \in Process /\ r.module \in Module
                              /\ r.attrs \subseteq Attribute /\ r.dest \in Int \X Int
        /\ \A r, q \in Request : r.id = q.id => r = q
-       /\ Ageing \in BOOLEAN /\ Reissue \in BOOLEAN /\ SkipInProgressCheck \in BOOLEAN /\ UnorderedOwnership \in BOOLEAN
+       /\ Ageing \in BOOLEAN /\ Reissue \in BOOLEAN
        /\ Leaving \in BOOLEAN /\ Cancelling \in BOOLEAN
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
-(* Geometry (DESIGN.md §1-§3 on the grid).                                 *)
+(* Geometry (docs/design.md §1-§3 on the grid).                                 *)
 (*                                                                         *)
 (* A module's frame: "depth" is its distance from its cable edge in cells, *)
 (* "across" the coordinate along that edge.  Retracting (depth decreasing) *)
@@ -105,7 +103,7 @@ PathCells(path) ==
 \* The cells m sweeps along path.  model: grid.swept
 Swept(m, path) == UNION {Shadow(m, c) : c \in PathCells(path)}
 
-\* Candidate paths, in the planner's fixed order (paper §5, DESIGN.md §3).
+\* Candidate paths, in the planner's fixed order (paper §5, docs/design.md §3).
 \* model: grid.straight_candidates
 StraightCandidates(src, dest) ==
     IF src = dest THEN << <<src>> >>
@@ -186,8 +184,12 @@ VARIABLES
     ownershipOrder, \* ownershipOrder[m]: the queued and committed acquire and release requests for m, in the order they were sent
     processLeft   \* the processes that have left (their session ended, or they died)
 
-vars == <<modulePos, moduleOwner, movePath, moveStarted, movePrec, moveRequest,
-          ownerQueue, othersQueue, requestState, precIndex, notified, requestAge, ownershipOrder, processLeft>>
+\* Variable groups, so that an action's UNCHANGED names what it leaves alone.
+moduleVars  == <<modulePos, moduleOwner>>                      \* where the modules rest, who owns them
+moveVars    == <<movePath, moveStarted, movePrec, moveRequest>>  \* the planned moves
+queueVars   == <<ownerQueue, othersQueue>>                     \* the modules' queues
+vars == <<moduleVars, moveVars, queueVars, requestState, precIndex, notified, requestAge, ownershipOrder,
+          processLeft>>
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -253,16 +255,16 @@ RECURSIVE Visit(_, _, _, _, _), VisitAll(_, _, _)
 \* The modules that may not be displaced for process p in search state s.
 Fixed(p, s) == {n \in Module : ~(n \notin s.visited /\ Displaceable(n, p))}
 
-\* Where o would be displaced to now.  model: commitment._Cascade.destination
+\* Where o would be displaced to now.  model: search._Cascade.destination
 Destination(o, p, s) == DisplacementDestination(o, modulePos[o], s.at, Fixed(p, s), s.reserved)
 
 \* Children's order: farthest displacement (Manhattan) first, then module
-\* order.  model: commitment._Cascade.child_key
+\* order.  model: search._Cascade.child_key
 ChildKey(o, p, s) ==
     LET dd == Destination(o, p, s)
     IN -(Abs(dd[1] - modulePos[o][1]) + Abs(dd[2] - modulePos[o][2])) * 1000 + o
 
-\* Node: module k must reach d for process p.  model: commitment._Cascade.visit
+\* Node: module k must reach d for process p.  model: search._Cascade.visit
 Visit(k, d, p, straight, s) ==
     LET s1 == [s EXCEPT !.visited = @ \cup {k}]
         Free(n) == n \notin s1.visited /\ Displaceable(n, p)
@@ -306,7 +308,7 @@ PendingAcquire(p, m) ==
     \E q \in Request : /\ q.process = p /\ q.module = m /\ "acquire" \in q.attrs
                        /\ requestState[q.id] \in {"queued", "committed"}
 
-\* Illegal requests are discarded, never queued (§3.2, DESIGN.md §5).
+\* Illegal requests are discarded, never queued (§3.2, docs/design.md §5).
 \* model: scheduler.illegal
 Illegal(r) ==
     \/ r.dest \notin Cell
@@ -331,9 +333,14 @@ EarlierOwnership(r) ==
 \* The daemon may consider r now: its module has no planned move and r is
 \* in the queue being serviced, or r is an immediate request just arrived
 \* for a module its process may move.
+\* A process's acquire and release requests for a module take effect in the
+\* order sent.  A rule a *Bug configuration may override to show that
+\* a check catches its absence (MCOwnBug.cfg: InOrder <- AnyOrder).
+InOrder(r) == Ownership(r) => EarlierOwnership(r) = {}
+
 Eligible(r) ==
     /\ ~Planned(r.module)
-    /\ UnorderedOwnership \/ (Ownership(r) => EarlierOwnership(r) = {})
+    /\ InOrder(r)
     /\ \/ requestState[r.id] = "queued" /\ r.id \in ServicedQueue(r.module)
        \/ requestState[r.id] = "arrived" /\ moduleOwner[r.module] \in {NoProcess, r.process}
 
@@ -342,7 +349,7 @@ Step1Path(r) == PlanPath(r.module, modulePos[r.module], r.dest, CommittedBlocked
 \* §3.3.1 step 2: a path in the STATIC perspective.
 Step2Path(r) == PlanPath(r.module, modulePos[r.module], r.dest, StaticBlocked(r.module), Straight(r))
 \* §3.3.1 step 3: the displacement search (not for non_disturbing requests).
-\* model: commitment.find_commitment
+\* model: search.find_commitment
 Cascade(r) == Visit(r.module, r.dest, r.process, Straight(r), InitSearch)
 MayDisplace(r) == "non_disturbing" \notin r.attrs
 
@@ -378,10 +385,10 @@ SubmitRequest(r) ==
     /\ LET m == r.module IN
        CASE Illegal(r) ->
               /\ requestState' = [requestState EXCEPT ![r.id] = "illegal"]
-              /\ UNCHANGED <<ownerQueue, othersQueue>>
+              /\ UNCHANGED queueVars
          [] "immediate" \in r.attrs ->
               /\ requestState' = [requestState EXCEPT ![r.id] = "arrived"]
-              /\ UNCHANGED <<ownerQueue, othersQueue>>
+              /\ UNCHANGED queueVars
          [] moduleOwner[m] = r.process ->
               /\ requestState' = [requestState EXCEPT ![r.id] = "queued"]
               /\ ownerQueue' = [ownerQueue EXCEPT ![m] = @ \cup {r.id}]
@@ -394,8 +401,7 @@ SubmitRequest(r) ==
                          THEN [ownershipOrder EXCEPT ![r.module] = Append(@, r.id)]
                          ELSE ownershipOrder
     /\ notified' = notified \ {r.id}
-    /\ UNCHANGED <<modulePos, moduleOwner, movePath, moveStarted, movePrec,
-                   moveRequest, precIndex, requestAge, processLeft>>
+    /\ UNCHANGED <<moduleVars, moveVars, precIndex, requestAge, processLeft>>
 
 \* A motion finishes (§3.3): module m arrives at its destination.  If the
 \* move was m's own request, that request is done: its process acquires or
@@ -436,7 +442,7 @@ CompleteMove(m) ==
     /\ precIndex' = IF \A n \in Module \ {m} : ~Planned(n) THEN 0 ELSE precIndex
     /\ UNCHANGED <<requestAge, processLeft>>
 
-\* A process leaves (its session ends, or it dies; DESIGN.md §9): what it
+\* A process leaves (its session ends, or it dies; docs/design.md §8): what it
 \* owns is released, its requests not yet committed are withdrawn
 \* (cancelled), and it sends no more. Its planned moves still finish, so
 \* the planning state stays consistent, but an acquire among them no
@@ -451,7 +457,7 @@ LeaveProcess(p) ==
           /\ ownerQueue' = [m \in Module |-> IF moduleOwner[m] = p THEN {} ELSE ownerQueue[m] \ gone]
           /\ othersQueue' = [m \in Module |-> (othersQueue[m] \cup (IF moduleOwner[m] = p THEN ownerQueue[m] ELSE {})) \ gone]
           /\ ownershipOrder' = [m \in Module |-> SelectSeq(ownershipOrder[m], LAMBDA i : i \notin gone)]
-    /\ UNCHANGED <<modulePos, movePath, moveStarted, movePrec, moveRequest, precIndex, notified, requestAge>>
+    /\ UNCHANGED <<modulePos, moveVars, precIndex, notified, requestAge>>
 
 \* A process withdraws one of its requests that is not yet committed: it
 \* leaves its queue (or the daemon's inbox) and the ownership order.  A
@@ -466,8 +472,7 @@ CancelRequest(r) ==
     /\ ownerQueue' = [ownerQueue EXCEPT ![r.module] = @ \ {r.id}]
     /\ othersQueue' = [othersQueue EXCEPT ![r.module] = @ \ {r.id}]
     /\ ownershipOrder' = [ownershipOrder EXCEPT ![r.module] = SelectSeq(@, LAMBDA x : x # r.id)]
-    /\ UNCHANGED <<modulePos, moduleOwner, movePath, moveStarted, movePrec, moveRequest, precIndex, notified,
-                   requestAge, processLeft>>
+    /\ UNCHANGED <<moduleVars, moveVars, precIndex, notified, requestAge, processLeft>>
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -481,9 +486,7 @@ RejectRequest(r) ==
     /\ \/ requestState[r.id] = "illegal"
        \/ requestState[r.id] = "arrived" /\ ~(Eligible(r) /\ Step1Path(r) # << >>)
     /\ requestState' = [requestState EXCEPT ![r.id] = "rejected"]
-    /\ UNCHANGED <<modulePos, moduleOwner, movePath, moveStarted, movePrec,
-                   moveRequest, ownerQueue, othersQueue, precIndex, notified, requestAge, ownershipOrder,
-                   processLeft>>
+    /\ UNCHANGED <<moduleVars, moveVars, queueVars, precIndex, notified, requestAge, ownershipOrder, processLeft>>
 
 \* The daemon turns request r into committed moves (§3.3.1), trying in turn:
 \* step 1, a path in the COMMITTED perspective: commit it and start it now;
@@ -520,18 +523,20 @@ CommitMove(r) ==
                        ELSE IF requestState[i] = "queued" /\ ReqOf(i).module = m
                        THEN requestAge[i] + 1 ELSE requestAge[i]]
                ELSE requestAge
-    /\ UNCHANGED <<modulePos, moduleOwner, notified, ownershipOrder, processLeft>>
+    /\ UNCHANGED <<moduleVars, notified, ownershipOrder, processLeft>>
 
 \* The daemon starts m's committed move when its path is free in the
 \* IN_PROGRESS perspective of its precedence (§3.3.2).
 \* model: scheduler.start_move
+\* The IN_PROGRESS check (§3.3.2); overridden in MC2Bug.cfg (StartCheck <- NoCheck).
+StartCheck(m) == Swept(m, movePath[m]) \cap InProgressBlocked(m, movePrec[m]) = {}
+
 StartMove(m) ==
     /\ Committed(m)
-    /\ SkipInProgressCheck \/ Swept(m, movePath[m]) \cap InProgressBlocked(m, movePrec[m]) = {}
+    /\ StartCheck(m)
     /\ moveStarted' = [moveStarted EXCEPT ![m] = TRUE]
-    /\ UNCHANGED <<modulePos, moduleOwner, movePath, movePrec, moveRequest,
-                   ownerQueue, othersQueue, requestState, precIndex, notified, requestAge, ownershipOrder,
-                   processLeft>>
+    /\ UNCHANGED <<moduleVars, movePath, movePrec, moveRequest, queueVars, requestState, precIndex, notified,
+                   requestAge, ownershipOrder, processLeft>>
 
 -----------------------------------------------------------------------------
 Init ==

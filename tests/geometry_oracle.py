@@ -1,4 +1,4 @@
-"""Shapely oracle for the contour kernel: regions built straight from DESIGN.md §1-2.
+"""Shapely oracle for the contour kernel: regions built straight from docs/design.md §1-2.
 
 Nothing here uses the contour code: a standing obstacle is its shadow box, a
 moving one the union over its path's segments of the region its shadow

@@ -119,7 +119,7 @@ def test_schedule_lines_with_several_scenarios_tags_every_event(tmp_path):
         {"scenario": 2, "error": events[[e["scenario"] for e in events].index(2)]["error"]}]
     ends = [e for e in events if e.get("action") == "Quiesce"]
     assert [e["scenario"] for e in ends] == [1, 3]
-    # one scenario: plain events, one a line, as DESIGN.md §8 has them
+    # one scenario: plain events, one a line, as docs/design.md §8 has them
     code, out, err = run("schedule", "--lines", write(tmp_path, "one.json", json.dumps(SIMPLE)))
     first = json.loads(out.splitlines()[0])
     assert code == 0 and first["action"] == "Submit" and "scenario" not in first

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, rule
 
-import tether.model.search as commitment
+import tether.model.search as search
 import tether.model.policy as policy
 import tether.model.scheduler as scheduler
 from tether.verify import conformance as C
@@ -51,7 +51,7 @@ def test_children_in_module_order_disagree_with_the_spec(mcedge, monkeypatch):
     # The displacement search's children in plain module order: on one cable
     # edge the lower module goes first and then stands in the upper one's
     # way, so the model finds no cascade where the spec commits one.
-    monkeypatch.setattr(commitment._Cascade, "child_key", lambda self, o, place: self.order[o])
+    monkeypatch.setattr(search._Cascade, "child_key", lambda self, o, place: self.order[o])
     report = C.check(mcedge, "MCEdge", limit=3)
     assert not report.ok
     assert "CommitMove" in "\n".join(report.problems)

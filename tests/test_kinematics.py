@@ -250,7 +250,7 @@ def ranged_pairs(draw, max_stages: int = 3) -> list[tuple[float, float]]:
 @settings(max_examples=150, deadline=None)
 @given(ranged_pairs(1), st.just(0.0) | st.floats(1e-12, 3e5))   # lengths of coordinates >= 0.5 mm apart are >= 1e-16
 def test_closed_forms_are_exact_over_the_whole_range(pairs, d):
-    """One stage over the whole range: the closed form of DESIGN.md §4, to
+    """One stage over the whole range: the closed form of docs/design.md §4, to
     the last digits, and a time-symmetric, monotone, finite motion."""
     (a, v), = pairs
     profile = Profile.from_pairs(pairs)

@@ -83,8 +83,8 @@ def test_the_farther_displacement_goes_first_and_takes_its_neighbour_along():
 
 
 def test_in_module_order_the_nearer_neighbour_would_block_the_farther(monkeypatch):
-    import tether.model.search as commitment
-    monkeypatch.setattr(commitment._Cascade, "child_key", lambda self, o, place: self.order[o])
+    import tether.model.search as search
+    monkeypatch.setattr(search._Cascade, "child_key", lambda self, o, place: self.order[o])
     ev = trace(SAME_EDGE)
     assert actions(ev, "Commit") == []
     assert ev[-1]["waiting"][0]["request"] == "r1"

@@ -27,7 +27,7 @@ SAMPLE = 0.01
 
 
 def shadow(m: Module, at, ws: Workspace):
-    """Shadow rectangle straight from DESIGN.md §1 (no tether.model code)."""
+    """Shadow rectangle straight from docs/design.md §1 (no tether.model code)."""
     cx, cy = at[0] - m.tool[0], at[1] - m.tool[1]
     c = ws.clearance
     x0, x1 = cx - m.size[0] / 2 - c, cx + m.size[0] / 2 + c

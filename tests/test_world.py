@@ -14,7 +14,7 @@ from tether.model.world import Edge, Module, Rect, Workspace, shadow_of
 
 
 def oracle_shadow(m: Module, ws: Workspace) -> shapely.Polygon:
-    """Footprint plus cable strip, within the platen, from the words of DESIGN.md §1."""
+    """Footprint plus cable strip, within the platen, from the words of docs/design.md §1."""
     cx, cy = m.at[0] - m.tool[0], m.at[1] - m.tool[1]
     c = ws.clearance
     x0, x1 = cx - m.size[0] / 2 - c, cx + m.size[0] / 2 + c

@@ -23,8 +23,6 @@ from tether.verify import tlc
 from tether.verify import spec_dir
 from tether.verify.conformance import CONFIGURATIONS, Setting, abstract, concretize, explore, successors
 
-VARS = ("modulePos", "moduleOwner", "movePath", "moveStarted", "movePrec", "moveRequest",
-        "ownerQueue", "othersQueue", "requestState", "precIndex", "notified", "requestAge", "ownershipOrder", "processLeft")
 
 
 def tla(value: object) -> str:
@@ -77,16 +75,11 @@ def model_runs(setting: Setting, start, runs: int, depth: int, seed: int) -> lis
 
 
 def trace_module(name: str, traces: list[list[tuple]]) -> str:
+    """The data module for spec/TraceCheck.tla: the configuration's module,
+    the checker, and the traces as one constant, TrData."""
     rows = ",\n  ".join("<<" + ", ".join(state_text(s) for s in tr) + ">>" for tr in traces)
-    assign = lambda k: " /\\ ".join(f"{v}{'' if k == 'init' else chr(39)} = Tr[t][{'1' if k == 'init' else 'i + 1'}].{v}"
-                                     for v in VARS)
-    return (f"---- MODULE Trace{name} ----\nEXTENDS {name}\nVARIABLES t, i\n"
-            f"Tr == <<\n  {rows}\n>>\n"
-            f"TraceInit == t \\in 1 .. Len(Tr) /\\ i = 1 /\\ {assign('init')}\n"
-            f"TraceNext == \\/ /\\ i < Len(Tr[t]) /\\ t' = t /\\ i' = i + 1\n"
-            f"                /\\ {assign('next')}\n"
-            f"                /\\ Next\n"
-            f"             \\/ /\\ i = Len(Tr[t]) /\\ UNCHANGED <<vars, t, i>>\n====\n")
+    return (f"---- MODULE Trace{name} ----\nEXTENDS {name}, TraceCheck\nTrData == <<\n  {rows}\n>>\n"
+            "CheckInit == TraceInit(TrData)\nCheckNext == TraceNext(TrData)\n====\n")
 
 
 class TraceRejected(TetherError):
@@ -104,7 +97,7 @@ def check_traces(name: str, traces: list[list[tuple]]) -> tlc.TLCResult:
         for f in spec.glob("*.tla"):
             shutil.copy(f, work / f.name)
         (work / f"Trace{name}.tla").write_text(trace_module(name, traces))
-        (work / f"Trace{name}.cfg").write_text("\n".join(keep) + "\nINIT TraceInit\nNEXT TraceNext\n")
+        (work / f"Trace{name}.cfg").write_text("\n".join(keep) + "\nINIT CheckInit\nNEXT CheckNext\n")
         result = tlc.run_tlc(work / f"Trace{name}.tla", work / f"Trace{name}.cfg", workers=1, progress=None)
     finally:
         shutil.rmtree(work, ignore_errors=True)

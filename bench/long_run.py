@@ -77,7 +77,8 @@ def served(total: int, seed: int = 1, backlog: int = 3) -> list[str]:
             done += sum(1 for e in engine.completed(c.module_id, c.at, c.t).retired)
         began = time.perf_counter()
         out = engine.cycle(now)
-        cycles.append((done, time.perf_counter() - began))
+        if done >= mark - WINDOW:   # only the stretch measured is kept (the bench's own memory stays flat)
+            cycles.append((done, time.perf_counter() - began))
         done += len(out.retired)
         for cmd in out.commands:
             sim.execute(cmd.module, list(cmd.path), scenario.profile)

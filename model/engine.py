@@ -33,9 +33,10 @@ from dataclasses import dataclass, replace
 from tether.model.errors import TetherError
 from tether.model.events import Cancel, Event, Quiesce, Reject
 from tether.model.geometry import ContourGeometry, Geometry
-from tether.model.policy import CONTENTION_WEIGHT, PATIENCE, WINDOW, advance, retired
-from tether.model.scheduler import (RequestRecord, Execute, State, Step, cancel_request, complete_move, initial_state,
-                                    leave_process, retire, submit_request)
+from tether.model.policy import CONTENTION_WEIGHT, PATIENCE, WINDOW, advance, retired, startable
+from tether.model.scheduler import (Commitment, Execute, RequestRecord, State, Step, cancel_request, commit_move,
+                                    complete_move, initial_state, leave_process, reject_request, retire, start_move,
+                                    submit_request)
 from tether.model.tolerance import same_point
 from tether.model.world import Point, Request, Scenario
 
@@ -124,6 +125,24 @@ class Engine:
         s = self.settings
         return self._take(advance(self.state, self.geometry, now, memo=self.memo, choose=s.choose,
                                   window=s.window, patience=s.patience, weight=s.weight))
+
+    # --- decisions made elsewhere ------------------------------------------------------
+    # A recorded run (another implementation's trace, the daemon's journal
+    # after a restart) is replayed through the same actions and guards: the
+    # engine then takes the decision it is given instead of choosing one.
+
+    def reject(self, rid: str, reason: str, now: float) -> Output:
+        """The daemon rejected a request awaiting its verdict."""
+        return self._take(reject_request(self.state, rid, reason, now))
+
+    def commit(self, rid: str, commitment: Commitment, now: float) -> Output:
+        """The daemon committed this chain of moves for the request (the
+        guard checks all that a commitment must be)."""
+        return self._take(commit_move(self.state, rid, commitment, now, self.geometry))
+
+    def start(self, vid: str, now: float) -> Output:
+        """The daemon started a committed move (free in its IN_PROGRESS perspective, or refused)."""
+        return self._take(start_move(self.state, vid, startable(self.state, self.geometry, vid, now), now))
 
     # --- what it needs ----------------------------------------------------------------
 

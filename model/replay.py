@@ -49,15 +49,13 @@ from dataclasses import dataclass
 
 from tether.model.attributes import Attribute
 from tether.model.search import Blocked, find_commitment
+from tether.model.engine import Engine, EngineError, Output
 from tether.model.events import (NAMES, Cancel, Commit, Complete, EventError, Leave, Notify, Quiesce, Reject,
                                  Start, Submit, from_json)
 from tether.model.kinematics import path_time, position_at
-from tether.model.geometry import ContourGeometry
 from tether.model.policy import startable
-from tether.model.scheduler import (FINISHED, WORLD, Commitment, RequestRecord, Move, Perspective, State, Status,
-                                    cancel_request, commit_move, complete_move, displacement_refusal,
-                                    initial_state, leave_process, placements, reject_request, start_move,
-                                    submit_request)
+from tether.model.scheduler import (FINISHED, WORLD, Commitment, Move, Perspective, RequestRecord, State, Status,
+                                    displacement_refusal, placements)
 from tether.model.tolerance import later, same_point, same_time
 from tether.model.world import Point, Request, Scenario
 
@@ -160,8 +158,9 @@ class _Replay:
 
     def __init__(self, scenario: Scenario) -> None:
         self.scenario = scenario
-        self.geo = ContourGeometry(scenario.workspace, {m.id: m for m in scenario.modules}, scenario.profile)
-        self.state: State = initial_state(scenario)
+        self.engine = Engine(scenario)   # the decisions come from the trace; the rules from the engine
+        self.geo = self.engine.geometry
+        self.finished: dict[str, RequestRecord] = {}   # model rid -> last record of a request that left the state
         self.requests: dict[str, str] = {}          # trace request id -> model request id
         self.moves: dict[str, str] = {}             # trace move id -> model move id
         self.trace_ids: dict[str, str] = {}         # model request id -> trace request id
@@ -182,6 +181,20 @@ class _Replay:
             self.moves[vid] = vid
             self.started_at[vid] = 0.0
         self.last: _Here | None = None
+
+    @property
+    def state(self) -> State:
+        return self.engine.state
+
+    def _do(self, here: _Here, action, *args) -> Output:
+        """One of the engine's actions, given the trace's parameters; a step
+        the model does not enable is a violation, with the model's reason."""
+        try:
+            out = action(*args)
+        except EngineError as refused:
+            raise here.broken(str(refused)) from None
+        self.finished.update((e.id, e) for e in out.retired)
+        return out
 
     # -- one event -------------------------------------------------------------
 
@@ -297,7 +310,12 @@ class _Replay:
         rid = self.requests.get(trace_rid)
         if rid is None:
             raise here.broken(f"unknown request {trace_rid}")
-        return self.state.requests[rid]
+        return self._record(rid)
+
+    def _record(self, rid: str) -> RequestRecord:
+        """A request's record: open in the engine's state, or its last one."""
+        found = self.state.requests.get(rid)
+        return found if found is not None else self.finished[rid]
 
     def _trace_move(self, vid: str) -> str:
         return next((k for k, v in self.moves.items() if v == vid), vid)
@@ -329,11 +347,10 @@ class _Replay:
         if trace_rid in self.requests:
             raise here.broken(f"duplicate request id {trace_rid}")
         self._as_listed(here, trace_rid, request)
-        step = submit_request(self.state, request, t, self.geo.inside)
-        rid = step.events[0].request
+        out = self._do(here, self.engine.submit, request, t)
+        rid = out.events[0].request
         self.requests[trace_rid], self.trace_ids[rid] = rid, trace_rid
-        self.state = step.state
-        e = self.state.requests[rid]
+        e = self._record(rid)
         if e.status is Status.PENDING:      # illegal, or immediate: a verdict is owed now
             self.undecided[rid] = (here, e.reason or "")
 
@@ -366,10 +383,7 @@ class _Replay:
             c = find_commitment(self.state, self.geo, e.id, t)
             if not isinstance(c, Blocked):
                 raise here.broken("rejected an immediate request that could start now")
-        step = reject_request(self.state, e.id, reason, t)
-        if not step.enabled:
-            raise here.broken(step.why)
-        self.state = step.state
+        self._do(here, self.engine.reject, e.id, reason, t)
         self.undecided.pop(e.id, None)
 
     def _commit(self, here: _Here, ev: Commit, t: float) -> None:
@@ -411,12 +425,8 @@ class _Replay:
         immediate = e.has(Attribute.IMMEDIATE)
         commitment = Commitment(tuple((link.module, link.path) for link in chain), start_now=immediate,
                                 step=3 if len(chain) > 1 else 2)
-        step = commit_move(self.state, e.id, commitment, t, self.geo)   # the model's guard, all of it
-        if not step.enabled:
-            raise here.broken(step.why)
-        new = step.state
-        vids = [c.move for c in step.events if isinstance(c, Commit)]
-        self.state = new
+        out = self._do(here, self.engine.commit, e.id, commitment, t)   # the model's guard, all of it
+        vids = [c.move for c in out.events if isinstance(c, Commit)]
         for link, vid in zip(chain, vids):
             self.moves[link.move] = vid
             self.precedence[vid] = precedence
@@ -438,15 +448,11 @@ class _Replay:
                               f"(started at t={self.started_at[vid]!r})")
         if mv.started is not None:
             raise here.broken(f"double start: move {here.ident} already started at t={mv.started!r}")
-        free = startable(self.state, self.geo, vid, t)
-        step = start_move(self.state, vid, free, t)
-        if not step.enabled:
-            if not free:
-                pl = placements(self.state, Perspective.IN_PROGRESS, t, considered=mv, exclude=mv.module)
-                hits = ", ".join(self.geo.hits(mv.module, mv.path, pl)) or "the workspace edge"
-                raise here.broken(f"a move started before the IN_PROGRESS perspective allowed it (it hits {hits})")
-            raise here.broken(step.why)
-        self.state = step.state
+        if not startable(self.state, self.geo, vid, t):
+            pl = placements(self.state, Perspective.IN_PROGRESS, t, considered=mv, exclude=mv.module)
+            hits = ", ".join(self.geo.hits(mv.module, mv.path, pl)) or "the workspace edge"
+            raise here.broken(f"a move started before the IN_PROGRESS perspective allowed it (it hits {hits})")
+        self._do(here, self.engine.start, vid, t)
         self.started_at[vid] = t
 
     def _complete(self, here: _Here, ev: Complete, t: float) -> None:
@@ -464,14 +470,11 @@ class _Replay:
             raise here.broken(f"a time the kinematics cannot produce: the path ends at t={end!r}, not t={t!r}")
         if not same_point(at, mv.path[-1]):
             raise here.broken(f"completed at {_show(at)}, but the path ends at {_show(mv.path[-1])}")
-        step = complete_move(self.state, vid, t)
-        if not step.enabled:
-            raise here.broken(step.why)
-        expected = step.state.modules[mv.module].owner
+        out = self._do(here, self.engine.completed, mv.module, mv.path[-1], t)
+        expected = self.state.modules[mv.module].owner
         if owner != expected:
             raise here.broken(f"wrong owner after the move: {owner!r}, the rules give {expected!r}")
-        self.state = step.state
-        for n in step.events:
+        for n in out.events:
             if isinstance(n, Notify):
                 self.must_notify[n.request] = here
 
@@ -487,11 +490,8 @@ class _Replay:
         del self.must_notify[e.id]
 
     def _leave(self, here: _Here, ev: Leave, t: float) -> None:
-        step = leave_process(self.state, ev.process, t)
-        if not step.enabled:
-            raise here.broken(step.why)
-        self.state = step.state
-        for c in step.events:   # the Cancels the model says follow, at this time
+        out = self._do(here, self.engine.leave, ev.process, t)
+        for c in out.events:   # the Cancels the model says follow, at this time
             if isinstance(c, Cancel):
                 self.must_cancel[c.request] = here
                 self.undecided.pop(c.request, None)
@@ -504,10 +504,7 @@ class _Replay:
                 raise here.broken(f"Cancel for process {process}, but the request is {e.process}'s")
             del self.must_cancel[e.id]
             return
-        step = cancel_request(self.state, e.id, process, t)
-        if not step.enabled:
-            raise here.broken(step.why)
-        self.state = step.state
+        self._do(here, self.engine.cancel, e.id, process, t)
         self.undecided.pop(e.id, None)
 
     def _quiesce(self, here: _Here, ev: Quiesce, t: float) -> None:

@@ -475,3 +475,11 @@ def test_an_immediate_move_must_be_free_in_the_committed_perspective():
                       "path": [[100.0, 150.0], [600.0, 150.0]], "precedence": -1},
               {"t": 0.0, "action": "Start", "move": "vx", "module": "m1"}]
     refused(doc, forged, "starts at once but is not free in the COMMITTED perspective", at=1)
+
+
+def test_a_request_from_a_process_that_has_left_is_a_violation_not_a_crash():
+    doc, ev = engine_trace()
+    k = index_of(ev, "Leave")
+    late = {"t": ev[k]["t"], "action": "Submit", "request": "r9", "process": "p3", "module": "m1",
+            "to": [200.0, 150.0], "attributes": []}
+    refused(doc, ev[:k + 2] + [late] + ev[k + 2:], "process p3 has left", at=k + 2)

@@ -11,8 +11,8 @@
 (*                                                                         *)
 (* The planning operators (Shadow, Swept, PlanPath, DisplacementDestination*)
 (* and the displacement search Visit) are deterministic, so that the grid  *)
-(* geometry of the Python model (tether.verify.grid) can mirror them        *)
-(* operator for operator; each says which function mirrors it.            *)
+(* geometry of the verification tooling (tether.verify.grid) can mirror   *)
+(* them operator for operator; each says which function mirrors it.     *)
 (*                                                                         *)
 (* Next == Scheduler \/ Environment: the environment submits requests and  *)
 (* finishes motions; the daemon rejects, commits and starts.  Fairness is  *)
@@ -68,49 +68,49 @@ ASSUME /\ Width \in Nat \ {0} /\ Height \in Nat \ {0}
 (* stays inside the module's own shadow, so it never collides.             *)
 (***************************************************************************)
 
-\* model: grid.depth
+\* verify: grid.depth
 Depth(m, c) ==
     CASE Cable[m] = "south" -> c[2]
       [] Cable[m] = "north" -> Height - 1 - c[2]
       [] Cable[m] = "west"  -> c[1]
       [] Cable[m] = "east"  -> Width - 1 - c[1]
 
-\* model: grid.across
+\* verify: grid.across
 Across(m, c) == IF Cable[m] \in {"south", "north"} THEN c[1] ELSE c[2]
 
-\* The cell at (across a, depth d) in m's frame.  model: grid.frame_cell
+\* The cell at (across a, depth d) in m's frame.  verify: grid.frame_cell
 FrameCell(m, a, d) ==
     CASE Cable[m] = "south" -> <<a, d>>
       [] Cable[m] = "north" -> <<a, Height - 1 - d>>
       [] Cable[m] = "west"  -> <<d, a>>
       [] Cable[m] = "east"  -> <<Width - 1 - d, a>>
 
-\* Footprint plus the cable strip to the edge.  model: grid.shadow
+\* Footprint plus the cable strip to the edge.  verify: grid.shadow
 Shadow(m, c) == {FrameCell(m, Across(m, c), d) : d \in 0 .. Depth(m, c)}
 
 Between(i, j) == IF i <= j THEN i .. j ELSE j .. i
 
-\* The cells of the rectilinear segment a -> b.  model: grid.segment_cells
+\* The cells of the rectilinear segment a -> b.  verify: grid.segment_cells
 SegmentCells(a, b) ==
     IF a[1] = b[1] THEN {<<a[1], y>> : y \in Between(a[2], b[2])}
                    ELSE {<<x, a[2]>> : x \in Between(a[1], b[1])}
 
-\* model: grid.path_cells
+\* verify: grid.path_cells
 PathCells(path) ==
     IF Len(path) = 1 THEN {path[1]}
     ELSE UNION {SegmentCells(path[i], path[i + 1]) : i \in 1 .. Len(path) - 1}
 
-\* The cells m sweeps along path.  model: grid.swept
+\* The cells m sweeps along path.  verify: grid.swept
 Swept(m, path) == UNION {Shadow(m, c) : c \in PathCells(path)}
 
 \* Candidate paths, in the planner's fixed order (paper §5, docs/design.md §3).
-\* model: grid.straight_candidates
+\* verify: grid.straight_candidates
 StraightCandidates(src, dest) ==
     IF src = dest THEN << <<src>> >>
     ELSE IF src[1] = dest[1] \/ src[2] = dest[2] THEN << <<src, dest>> >>
     ELSE << >>
 
-\* x first, then y first.  model: grid.l_candidates
+\* x first, then y first.  verify: grid.l_candidates
 LCandidates(src, dest) ==
     IF src[1] # dest[1] /\ src[2] # dest[2]
     THEN << <<src, <<dest[1], src[2]>>, dest>>, <<src, <<src[1], dest[2]>>, dest>> >>
@@ -118,7 +118,7 @@ LCandidates(src, dest) ==
 
 \* Retract along the own cable to depth r, across, extend; r from just
 \* below the shallower end down to the cable edge (least retraction first).
-\* model: grid.retract_candidates
+\* verify: grid.retract_candidates
 RetractCandidates(m, src, dest) ==
     LET a1 == Across(m, src)
         a2 == Across(m, dest)
@@ -126,7 +126,7 @@ RetractCandidates(m, src, dest) ==
     IN IF a1 = a2 THEN << >>
        ELSE [i \in 1 .. k |-> <<src, FrameCell(m, a1, k - i), FrameCell(m, a2, k - i), dest>>]
 
-\* model: grid.candidates
+\* verify: grid.candidates
 Candidates(m, src, dest, straight) ==
     IF straight THEN StraightCandidates(src, dest)
     ELSE StraightCandidates(src, dest) \o LCandidates(src, dest)
@@ -134,14 +134,14 @@ Candidates(m, src, dest, straight) ==
 
 \* The first candidate whose swept cells avoid blocked, or << >> when none.
 \* blocked: the cells the other modules occupy in the chosen perspective.
-\* model: grid.plan_path
+\* verify: grid.plan_path
 PlanPath(m, src, dest, blocked, straight) ==
     LET cand == Candidates(m, src, dest, straight)
         free == {i \in DOMAIN cand : Swept(m, cand[i]) \cap blocked = {}}
     IN IF free = {} THEN << >> ELSE cand[Min(free)]
 
 \* Ranking of displacement destinations: nearest (Manhattan) first, then
-\* smaller x, then smaller y.  model: grid.displacement_key
+\* smaller x, then smaller y.  verify: grid.displacement_key
 DisplacementKey(from, c) ==
     (Abs(c[1] - from[1]) + Abs(c[2] - from[2])) * 10000 + c[1] * 100 + c[2]
 
@@ -150,7 +150,7 @@ DisplacementKey(from, c) ==
 \* reach around the fixed modules (those that cannot be displaced in turn);
 \* failing that, the best-ranked such cell avoiding the fixed modules only
 \* (the others there are displaced in turn); NoCell if none.
-\* model: grid.displacement_destination
+\* verify: grid.displacement_destination
 DisplacementDestination(o, from, at, fixed, reserved) ==
     LET fixedBlocked == UNION {Shadow(n, at[n]) : n \in fixed \ {o}}
         Ok(among) == {c \in Cell : /\ Shadow(o, c) \cap (reserved \cup UNION {Shadow(n, at[n]) : n \in among \ {o}}) = {}

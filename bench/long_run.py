@@ -9,7 +9,8 @@ under a manual clock, as ``tether schedule`` does:
    gives the mean and 99th-percentile control cycle over the last stretch,
    the requests held in the engine's state and the process's peak memory
    (cycles of the last 1000 requests served before each checkpoint, so the
-   stretches compare).
+   stretches compare); once with Python's collector as it comes, once tuned
+   as the daemon will tune it.
    Ratios are against the first checkpoint of the same run.
 2. **One module's queue.** Q requests for one module, all sent at time 0,
    run to completion (``simulate``): time per request served, as a ratio to
@@ -20,6 +21,7 @@ Wall-clock figures to read, never compared in a test.
 
 from __future__ import annotations
 
+import gc
 import json
 import os
 import random
@@ -127,7 +129,22 @@ def one_queue(sizes=(250, 500, 1000, 2000, 5000)) -> list[str]:
 
 def main() -> None:
     total = int(os.environ.get("LONG_RUN_REQUESTS", "100000"))
-    lines = served(total) + [""] + one_queue()
+    lines = served(total) + [""]
+    # The same with the collector tuned as the daemon will tune it: a
+    # generation-2 collection of a heap full of (bounded) caches pauses a
+    # cycle for milliseconds; frozen start-up objects and rarer collections
+    # take that away.
+    gc.collect()
+    gc.freeze()
+    before = gc.get_threshold()
+    gc.set_threshold(50_000, 50, 1_000)
+    try:
+        tuned = served(total)
+    finally:
+        gc.set_threshold(*before)
+        gc.unfreeze()
+    lines += [tuned[0].replace("):", "; collector frozen after start-up, thresholds 50000/50/1000):", 1)] + tuned[1:]
+    lines += [""] + one_queue()
     report = "\n".join(lines)
     print(report)
     RESULTS.mkdir(parents=True, exist_ok=True)

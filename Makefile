@@ -16,8 +16,9 @@ $(STAMP): requirements.lock pyproject.toml
 	$(PY) -m pip install --quiet --disable-pip-version-check --no-deps --no-build-isolation -e .
 	@touch $(STAMP)
 
-## run: the reference model on the built-in demo cell (until the daemon exists: the same as make demo)
-run: demo
+## run: the daemon on the simulated demo cell, serving the API (and later the display); Ctrl-C stops it
+run: $(STAMP)
+	$(VENV)/bin/tether run --data .tether
 
 ## demo: the reference model on the built-in demo cell (summary, Gantt chart, picture in out/)
 demo: $(STAMP)

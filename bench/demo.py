@@ -25,15 +25,7 @@ from tether.model.world import Scenario  # noqa: E402
 from bench.bounds import travel_bound  # noqa: E402
 from tether.runtime.schedule import Run, simulate  # noqa: E402
 
-WIDTH, HEIGHT = 1200.0, 900.0
-PROFILE = [[2000, 400], [1000, 800]]
-# (id, cable, home, size): two modules an edge, facing into the cell.
-MODULES = [
-    ("m1", "south", (350, 150), (110, 110)), ("m2", "south", (850, 200), (110, 110)),
-    ("m3", "north", (350, 750), (110, 110)), ("m4", "north", (850, 720), (110, 110)),
-    ("m5", "west", (150, 450), (100, 120)), ("m6", "west", (150, 620), (100, 120)),
-    ("m7", "east", (1050, 400), (100, 120)), ("m8", "east", (1050, 560), (100, 120)),
-]
+from tether.runtime.cells import HEIGHT, MODULES, PROFILE, WIDTH  # noqa: E402  (the daemon's demo cell)
 
 
 def demo_scenario(requests: int = 300, seed: int = 7, owning: bool = True, depth: float = 1.0) -> Scenario:

@@ -526,6 +526,20 @@ class _Replay:
 
 # --- the core ----------------------------------------------------------------------
 
+def resume(scenario: Scenario, events: Sequence[tuple[int, object]]) -> tuple[Verdict, Engine]:
+    """Replay a recorded run (a daemon's journal) and hand back the engine
+    in the state it left, with the verdict on the run so far: a daemon
+    restarting resumes from exactly what the rules of ``tether validate``
+    accept."""
+    replay = _Replay(scenario)
+    try:
+        for index, (line, ev) in enumerate(events, start=1):
+            replay.event(index, line, ev)
+    except _Broken as broken:
+        return Verdict(len(events), broken.violation), replay.engine
+    return Verdict(len(events), complete=replay.quiesced), replay.engine
+
+
 def validate(scenario: Scenario, events: Sequence[tuple[int, object]], complete: bool = False) -> Verdict:
     """Replay ``events`` ((line, event) pairs) from the scenario's world; the
     first violation, if any. A trace without its Quiesce is a valid prefix

@@ -176,6 +176,156 @@ def validate_verb(scenario_path: str, trace_path: str, complete: bool, out: Text
         return INTERNAL
 
 
+# --- the daemon and its clients ----------------------------------------------------
+
+def run_verb(args, out: TextIO, err: TextIO) -> int:
+    from tether.runtime.cells import demo_world
+    from tether.runtime.daemon.journal import JournalError
+    from tether.runtime.daemon.main import run
+    world = None
+    if args.scenario is not None:
+        try:
+            source = read_input(args.scenario)
+            world = parse_json(source.text)
+            load_scenario(world)
+        except TetherError as exc:
+            err.write(f"tether: {exc}\n")
+            return BAD_INPUT
+    elif not (Path(args.data) / "journal.sqlite").exists():
+        world = demo_world()
+    try:
+        return run(Path(args.data), world, args.host, args.port, args.lease, args.durable, out=out)
+    except (JournalError, OSError) as exc:
+        err.write(f"tether: {exc}\n")
+        return BAD_INPUT
+
+
+def _session_file() -> Path:
+    return Path.home() / ".cache" / "tether" / "sessions.json"
+
+
+def _client(url: str):
+    """A session for this command line, kept between calls (an hour's lease)."""
+    from tether.client import ApiError, Client
+    path = _session_file()
+    try:
+        known = json.loads(path.read_text())
+    except (OSError, ValueError):
+        known = {}
+    saved = known.get(url)
+    if saved:
+        c = Client(url, session=(saved["id"], saved["token"]))
+        try:
+            c.moves()
+            return c
+        except ApiError:
+            c.http.close()
+    c = Client(url, lease=3600.0)
+    known[url] = {"id": c.id, "token": c.token}
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(known))
+        path.chmod(0o600)
+    except OSError:
+        pass
+    return c
+
+
+def _point(text: str) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y (two numbers), got {text!r}") from None
+    return (x, y)
+
+
+def _show_move(m) -> str:
+    text = f"{m.id}: {m.module} to [{m.to[0]:g}, {m.to[1]:g}] {m.status}"
+    if m.reason:
+        text += f" ({m.reason})"
+    elif m.waiting_for and m.status == "queued":
+        text += f" (waiting: {m.waiting_for})"
+    return text
+
+
+def client_verb(args, out: TextIO, err: TextIO) -> int:
+    from tether.client import ApiError, ClientError, NoDaemon, state
+    try:
+        if args.verb == "status":
+            st = state(args.url)
+            out.write(f"{'module':<8} {'state':<10} {'owner':<14} {'position':<22} queue\n")
+            for m in st.modules:
+                pos = f"[{m.at[0]:.1f}, {m.at[1]:.1f}]"
+                out.write(f"{m.id:<8} {m.state:<10} {m.owner or '-':<14} {pos:<22} {len(m.queue)}\n")
+            if st.incident:
+                out.write(f"INCIDENT at t={st.incident['t']:.3f}: {st.incident['reason']}\n")
+            return OK
+        client = _client(args.url)
+        if args.verb == "move":
+            attrs = [a for a, on in (("notify", args.notify), ("acquire", args.acquire), ("release", args.release),
+                                     ("immediate", args.immediate), ("straight_line", args.straight),
+                                     ("non_disturbing", args.non_disturbing)) if on]
+            m = client.move(args.module, args.to, attrs)
+            if args.wait and not m.final:
+                def progress(m):
+                    out.write("\r" + _show_move(m).ljust(78))
+                    out.flush()
+                m = client.wait(m.id, timeout=args.timeout, progress=progress)
+                out.write("\r")
+            out.write(_show_move(m) + "\n")
+            return OK if m.status != "rejected" else REFUSED
+        if args.verb == "cancel":
+            out.write(_show_move(client.cancel(args.move)) + "\n")
+            return OK
+        if args.verb == "watch":
+            import asyncio
+
+            from tether.client import AsyncClient
+
+            async def follow() -> None:
+                async with await AsyncClient.open(args.url) as c:
+                    async for ev in c.events(since=args.since):
+                        out.write(json.dumps(ev) + "\n")
+                        out.flush()
+            try:
+                asyncio.run(follow())
+            except KeyboardInterrupt:
+                pass
+            return OK
+    except NoDaemon as exc:
+        err.write(f"tether: {exc}; start one with `make run` or `tether run`\n")
+        return BAD_INPUT
+    except ApiError as exc:
+        err.write(f"tether: refused: {exc}\n")
+        return REFUSED
+    except ClientError as exc:
+        err.write(f"tether: {exc}\n")
+        return REFUSED
+    return BAD_INPUT
+
+
+def trace_verb(args, out: TextIO, err: TextIO) -> int:
+    from tether.runtime.daemon.journal import Journal, JournalError
+    path = Path(args.data) / Journal.FILE
+    if not path.exists():
+        err.write(f"tether: no journal at {path}\n")
+        return BAD_INPUT
+    try:
+        journal = Journal(args.data)
+    except JournalError as exc:
+        err.write(f"tether: {exc}\n")
+        return BAD_INPUT
+    try:
+        if args.world:
+            out.write(journal.meta("world") + "\n")
+        else:
+            for _, ev in journal.events():
+                out.write(json.dumps(ev) + "\n")
+    finally:
+        journal.close()
+    return OK
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="tether", description=__doc__.splitlines()[0])
     verbs = parser.add_subparsers(dest="verb", required=True)
@@ -191,7 +341,42 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("trace", help="trace file: JSON lines or a JSON array of events ('-': standard input)")
     p.add_argument("--complete", action="store_true",
                    help="a trace that stops before its Quiesce is an error (exit 1), not a valid prefix")
+    p = verbs.add_parser("run", help="start the daemon on the simulated workcell (the demo cell unless --scenario)")
+    p.add_argument("--host", default="127.0.0.1", help="address to listen on (default: loopback only)")
+    p.add_argument("--port", type=int, default=8765)
+    p.add_argument("--data", default=".tether", help="the journal's folder (default .tether); resumed if it exists")
+    p.add_argument("--scenario", help="the world to start from (its requests are not submitted)")
+    p.add_argument("--lease", type=float, default=30.0, help="s a session lives without a call (default 30)")
+    p.add_argument("--durable", action="store_true", help="synchronous=FULL: commits survive a power loss too")
+    url = dict(default="http://127.0.0.1:8765", help="the daemon (default the local one)")
+    p = verbs.add_parser("move", help="ask a running daemon to move a module")
+    p.add_argument("module")
+    p.add_argument("to", type=_point, help="X,Y in mm")
+    p.add_argument("--url", **url)
+    for flag in ("notify", "immediate", "straight", "non-disturbing", "wait"):
+        p.add_argument(f"--{flag}", action="store_true")
+    own = p.add_mutually_exclusive_group()
+    own.add_argument("--acquire", action="store_true")
+    own.add_argument("--release", action="store_true")
+    p.add_argument("--timeout", type=float, default=120.0, help="s --wait waits (default 120)")
+    p = verbs.add_parser("status", help="the modules of a running daemon: state, owner, position, queue")
+    p.add_argument("--url", **url)
+    p = verbs.add_parser("watch", help="follow a running daemon's events")
+    p.add_argument("--url", **url)
+    p.add_argument("--since", type=int, default=None, help="replay what followed event N first")
+    p = verbs.add_parser("cancel", help="withdraw a move not yet committed")
+    p.add_argument("move")
+    p.add_argument("--url", **url)
+    p = verbs.add_parser("trace", help="the trace recorded in a daemon's journal, one event a line")
+    p.add_argument("--data", default=".tether")
+    p.add_argument("--world", action="store_true", help="print the world the daemon started from instead")
     args = parser.parse_args(argv)
+    if args.verb == "run":
+        return run_verb(args, sys.stdout, sys.stderr)
+    if args.verb in ("move", "status", "watch", "cancel"):
+        return client_verb(args, sys.stdout, sys.stderr)
+    if args.verb == "trace":
+        return trace_verb(args, sys.stdout, sys.stderr)
     if args.verb == "validate":
         return validate_verb(args.scenario, args.trace, args.complete, sys.stdout, sys.stderr)
     try:

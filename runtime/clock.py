@@ -77,3 +77,29 @@ class MonotonicClock:
 
     def __repr__(self) -> str:
         return f"MonotonicClock(now={self.now():.6f})"
+
+
+class EpochClock:
+    """Seconds since a recorded origin, on the wall clock, never decreasing.
+
+    The daemon's time: its journal stores the origin, so the trace's times
+    go on across restarts. The wall clock may be stepped (NTP); the clock
+    then holds still until the wall catches up rather than run backwards.
+    ``source`` is injectable for tests."""
+
+    __slots__ = ("_origin", "_source", "_last")
+
+    def __init__(self, origin: float, source: Callable[[], float] = time.time) -> None:
+        if not math.isfinite(origin):
+            raise ClockError(f"clock origin must be finite, got {origin!r}")
+        self._origin = origin
+        self._source = source
+        self._last = 0.0
+
+    def now(self) -> float:
+        self._last = max(self._last, self._source() - self._origin)
+        return self._last
+
+    def __repr__(self) -> str:
+        return f"EpochClock(now={self.now():.6f})"
+

@@ -54,6 +54,14 @@ def shadow(body: Body, at: tuple[float, float], width: float, height: float, cle
     return (max(x0, 0.0), max(y0, 0.0), min(x1, width), min(y1, height))
 
 
+def collisions(bodies: Mapping[str, Body], positions: Mapping[str, tuple[float, float]], width: float,
+               height: float, clearance: float) -> list[tuple[str, str]]:
+    """The pairs of modules whose shadows overlap at these positions (the
+    daemon's check every tick, at the controller's reported positions)."""
+    boxes = [(mid, shadow(bodies[mid], positions[mid], width, height, clearance)) for mid in bodies]
+    return [(a, b) for i, (a, ra) in enumerate(boxes) for b, rb in boxes[i + 1:] if boxes_collide(ra, rb)]
+
+
 @dataclass(frozen=True, slots=True)
 class Collision:
     t: float
@@ -107,13 +115,9 @@ class Monitor:
 
     def check(self, t: float) -> Collision | None:
         """The first pair of modules whose shadows overlap at time t."""
-        boxes = [(mid, shadow(b, self.position(mid, t), self.width, self.height, self.clearance))
-                 for mid, b in self.bodies.items()]
-        for i, (a, ra) in enumerate(boxes):
-            for b, rb in boxes[i + 1:]:
-                if boxes_collide(ra, rb):
-                    return Collision(t, a, b)
-        return None
+        hits = collisions(self.bodies, {mid: self.position(mid, t) for mid in self.bodies},
+                          self.width, self.height, self.clearance)
+        return Collision(t, *hits[0]) if hits else None
 
     def advance(self, t: float) -> None:
         """Sample (now, t] every ``step`` and at every motion's end; motions

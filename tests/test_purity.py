@@ -44,3 +44,19 @@ def _imports(path: pathlib.Path) -> list[str]:
 def test_the_runtime_never_imports_the_verification_tooling_or_the_benchmarks(path):
     for name in _imports(path):
         assert not name.startswith(("tether.verify", "bench", "tests")), f"{path.name} imports {name}"
+
+
+def test_the_safety_monitor_shares_nothing_with_the_geometry_kernel():
+    """runtime/monitor.py computes shadows itself: of the model it may use
+    only the kinematics (where a module is at a time) and the one tolerance."""
+    names = [n for n in _imports(RUNTIME / "monitor.py") if n.startswith("tether")]
+    assert set(names) <= {"tether.model.kinematics", "tether.model.tolerance"}, names
+
+
+CLIENT = pathlib.Path(__file__).resolve().parent.parent / "client"
+
+
+@pytest.mark.parametrize("path", sorted(CLIENT.rglob("*.py")), ids=lambda p: p.name)
+def test_the_client_does_not_import_the_model(path):
+    for name in _imports(path):
+        assert not name.startswith(("tether.model", "tether.runtime", "tether.verify")), f"{path.name} imports {name}"

@@ -60,8 +60,10 @@ class Completion:
 class Controller(Protocol):
     """What the daemon may ask of motion hardware, and nothing more."""
 
-    def execute(self, module_id: str, path_points: Sequence[Sequence[float]], profile: Profile) -> None:
-        """Start a buffered path at the module's current position, now."""
+    def execute(self, module_id: str, path_points: Sequence[Sequence[float]], profile: Profile,
+                start: float | None = None) -> None:
+        """Start a buffered path at the module's current position, now or at
+        the time-stamp ``start`` (the decision's time, a moment ago)."""
         ...
 
     def positions(self) -> dict[str, Point]:

@@ -75,17 +75,23 @@ class SimulatedController:
 
     # -- Controller --------------------------------------------------------------
 
-    def execute(self, module_id: str, path_points: Sequence[Sequence[float]], profile: Profile) -> None:
-        """Start the path now; refuses unknown or moving modules and bad paths."""
+    def execute(self, module_id: str, path_points: Sequence[Sequence[float]], profile: Profile,
+                start: float | None = None) -> None:
+        """Start the path, now or at the time-stamp ``start`` (not in the
+        future): the daemon's cycle time, so the motion runs exactly as the
+        model's Start says, or a restarted daemon's motion under way since
+        ``start``. Refuses unknown or moving modules and bad paths."""
         self._known(module_id)
         now = self._settle()
         if module_id in self._motions:
             raise ModuleMovingError(f"module {module_id!r} is moving until t={self._motions[module_id].finish_time:g}")
         if not isinstance(profile, Profile):
             raise ControllerError(f"profile must be a Profile, got {profile!r}")
+        if start is not None and not (math.isfinite(start) and start <= now):
+            raise ControllerError(f"a path starts now or in the past, not at t={start!r} (now {now!r})")
         points = self._path(module_id, path_points)
         try:
-            self._motions[module_id] = Motion(points, now, profile)
+            self._motions[module_id] = Motion(points, now if start is None else start, profile)
         except KinematicsError as error:  # translate at the seam
             raise BadPathError(str(error)) from error
 

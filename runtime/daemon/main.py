@@ -1,0 +1,98 @@
+"""`tether run`: the daemon's process, its event loop and its life.
+
+One asyncio loop runs everything under one TaskGroup (nothing is fired and
+forgotten): the control loop, the lease reaper and the HTTP server. The
+control loop runs a cycle on the periodic tick (100 Hz by default), sooner
+when the engine wants one (a motion's end); requests run one at once on
+arrival (in the handler). Correctness never depends on tick jitter: the
+controller gets whole paths and moves modules by the kinematics; the
+lateness of every tick is measured and reported in /v1/state.
+
+After start-up the garbage collector is frozen and tuned: what start-up
+allocated is never scanned again, and collections come far less often, so
+no generation-2 collection pauses a cycle for tens of milliseconds.
+
+SIGTERM or Ctrl-C stop it cleanly: WebSockets closed with 1001, the
+controller stopped, the journal closed, within a tick or two.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import gc
+import signal
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+from aiohttp import web
+
+from tether.runtime.daemon.api import close_sockets, make_app
+from tether.runtime.daemon.core import Daemon
+
+TICK = 0.01        # s: the control loop's period (100 Hz)
+LEASE_CHECK = 0.2  # s between looks at the sessions' leases
+
+
+async def control_loop(daemon: Daemon, stop: asyncio.Event, tick: float = TICK) -> None:
+    loop = asyncio.get_running_loop()
+    nxt = loop.time() + tick
+    while not stop.is_set():
+        deadline = nxt
+        if daemon.wanted is not None:
+            deadline = min(deadline, loop.time() + max(0.0, daemon.wanted - daemon.clock.now()))
+        await asyncio.sleep(max(0.0, deadline - loop.time()))
+        woke = loop.time()
+        daemon.stats.lateness.append(max(0.0, woke - deadline))
+        daemon.cycle()
+        while nxt <= woke:
+            nxt += tick
+
+
+async def lease_loop(daemon: Daemon, stop: asyncio.Event) -> None:
+    while not stop.is_set():
+        await asyncio.sleep(LEASE_CHECK)
+        daemon.expire_leases()
+
+
+async def serve(daemon: Daemon, host: str, port: int, stop: asyncio.Event, tick: float = TICK,
+                ready: Callable[[str], None] | None = None) -> None:
+    app = make_app(daemon)
+    runner = web.AppRunner(app, handle_signals=False, access_log=None)
+    await runner.setup()
+    site = web.TCPSite(runner, host, port)
+    await site.start()
+    port = site._server.sockets[0].getsockname()[1] if port == 0 else port
+    if ready is not None:
+        ready(f"http://{host}:{port}/")
+    gc.collect()
+    gc.freeze()
+    gc.set_threshold(50_000, 50, 1_000)
+    try:
+        async with asyncio.TaskGroup() as tg:
+            tg.create_task(control_loop(daemon, stop, tick))
+            tg.create_task(lease_loop(daemon, stop))
+            await stop.wait()
+    finally:
+        await close_sockets(app)
+        await runner.cleanup()
+        daemon.close()
+
+
+def run(data: Path, world_doc: dict | None, host: str, port: int, lease: float, durable: bool,
+        out=sys.stdout) -> int:
+    daemon = Daemon.open(data, world_doc, lease=lease, durable=durable)
+
+    async def main() -> None:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+
+        def ready(url: str) -> None:
+            print(f"tether: serving {url} (journal {daemon.journal.path}; Ctrl-C stops)", file=out, flush=True)
+        await serve(daemon, host, port, stop, ready=ready)
+
+    asyncio.run(main())
+    print("tether: stopped", file=out, flush=True)
+    return 0

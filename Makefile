@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 PYTEST := $(PY) -m pytest
 
-.PHONY: run demo test spec conformance proofs bench soak setup clean
+.PHONY: run demo test spec conformance proofs bench soak crash setup clean
 
 setup: $(STAMP)
 
@@ -45,6 +45,11 @@ proofs: $(STAMP)
 SOAK_SECONDS ?= 600
 soak: $(STAMP)
 	$(PY) -m tether.runtime.soak --seconds $(SOAK_SECONDS) --out soak-failures
+
+## crash: kill -9 the daemon at CRASH_POINTS random moments under load; each restart must lose nothing
+CRASH_POINTS ?= 50
+crash: $(STAMP)
+	TETHER_CRASH_POINTS=$(CRASH_POINTS) $(PYTEST) -q -s tests/test_crash_points.py
 
 ## bench: benchmarks, tables and plots under bench/results/ (never pass/fail)
 bench: $(STAMP)

@@ -146,7 +146,21 @@ class Quiesce:
                 "waiting": [{"request": r, "reason": why} for r, why in self.waiting]}
 
 
-Event = Submit | Reject | Commit | Start | Complete | Notify | Cancel | Leave | Quiesce
+@dataclass(frozen=True, slots=True)
+class Halt:
+    """The safety monitor stopped the cell (docs/design.md §7): every module
+    stopped where it was (``at``), nothing moves after it. Not an action of
+    the spec, whose world has no faults: like Quiesce, a run's last word."""
+
+    t: float
+    reason: str
+    at: tuple[tuple[str, Point], ...]   # (module, where it came to rest)
+
+    def to_json(self) -> dict:
+        return {"t": self.t, "action": "Halt", "reason": self.reason, "at": {m: _pt(p) for m, p in self.at}}
+
+
+Event = Submit | Reject | Commit | Start | Complete | Notify | Cancel | Leave | Quiesce | Halt
 
 
 # --- the one table ------------------------------------------------------------------
@@ -172,6 +186,7 @@ EVENTS: dict[str, Kind] = {
     "Cancel": Kind(Cancel, "CancelRequest", ("time", "name", "name")),
     "Leave": Kind(Leave, "LeaveProcess", ("time", "name")),
     "Quiesce": Kind(Quiesce, None, ("time", "waiting")),
+    "Halt": Kind(Halt, None, ("time", "text", "places")),
 }
 NAMES: dict[type, str] = {k.cls: name for name, k in EVENTS.items()}
 
@@ -282,5 +297,11 @@ def _waiting(v: object, what: str) -> tuple[tuple[str, str], ...]:
     return tuple(out)
 
 
-_READERS = {"time": _time, "number": _number, "name": _name, "text": _text, "int": _int, "point": _point,
+def _places(v: object, what: str) -> tuple[tuple[str, Point], ...]:
+    if not isinstance(v, dict):
+        raise EventError(f"{what} must be an object of module -> [x, y], got {_brief(v)}")
+    return tuple((_name(m, f"{what} key"), _point(p, f"{what}[{m!r}]")) for m, p in v.items())
+
+
+_READERS = {"places": _places, "time": _time, "number": _number, "name": _name, "text": _text, "int": _int, "point": _point,
             "path": _path, "names": _names, "owner": _owner, "waiting": _waiting}

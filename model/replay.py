@@ -50,8 +50,8 @@ from dataclasses import dataclass
 from tether.model.attributes import Attribute
 from tether.model.search import Blocked, find_commitment
 from tether.model.engine import Engine, EngineError, Output
-from tether.model.events import (NAMES, Cancel, Commit, Complete, EventError, Leave, Notify, Quiesce, Reject,
-                                 Start, Submit, from_json)
+from tether.model.events import (NAMES, Cancel, Commit, Complete, EventError, Halt, Leave, Notify, Quiesce,
+                                 Reject, Start, Submit, from_json)
 from tether.model.kinematics import path_time, position_at
 from tether.model.policy import startable
 from tether.model.scheduler import (FINISHED, WORLD, Commitment, Move, Perspective, RequestRecord, State, Status,
@@ -91,6 +91,7 @@ class Verdict:
     violation: Violation | None = None
     complete: bool = True
     open: tuple[str, ...] = ()
+    halted: str | None = None     # the safety monitor's reason, when the run ends with a Halt
 
     @property
     def valid(self) -> bool:
@@ -99,6 +100,8 @@ class Verdict:
     def __str__(self) -> str:
         if self.violation is not None:
             return str(self.violation)
+        if self.halted is not None:
+            return f"valid: {self.events} events, ending with the cell halted: {self.halted}"
         if self.complete:
             return f"valid: {self.events} events"
         return f"valid prefix: {self.events} events (no Quiesce yet); still open: {_listing(self.open)}"
@@ -176,6 +179,7 @@ class _Replay:
         self.must_cancel: dict[str, _Here] = {}             # model rid -> the Leave that withdrew it
         self.now = 0.0
         self.quiesced = False
+        self.halted: Halt | None = None              # the run ended with the safety monitor's Halt
         self.submitted = 0                          # how many Submits so far (the scenario's requests, in order)
         for vid, mv in self.state.moves.items():   # motions under way at time 0
             self.moves[vid] = vid
@@ -211,7 +215,7 @@ class _Replay:
         except EventError as bad:
             raise here.broken(f"malformed event: {bad}") from None
         if self.quiesced:
-            raise here.broken("event after the Quiesce, which must be last")
+            raise here.broken(f"event after the {'Halt' if self.halted else 'Quiesce'}, which must be last")
         t = ev.t
         if t < self.now:
             raise here.broken(f"time goes backwards (t={t!r} after t={self.now!r})")
@@ -228,7 +232,7 @@ class _Replay:
         what is still open when it stops before its Quiesce. What is owed
         at the last event's time (a verdict, a Start, a Notify, the rest of
         a cascade) could still follow it, so it is open, not broken."""
-        if self.last is not None:
+        if self.last is not None and self.halted is None:
             ends = [self._finish_time(mv) for mv in self._running()]
             if ends:
                 self._sample(self.last, self.now, max(ends))
@@ -523,6 +527,19 @@ class _Replay:
                                   "neither done nor rejected nor listed as waiting")
         self.quiesced = True
 
+    def _halt(self, here: _Here, ev: Halt, t: float) -> None:
+        """The safety monitor stopped the cell: the run ends here. Whatever
+        was owed at this instant (a Start, a Notify) is void: nothing moves
+        after a Halt. It must say where every module came to rest."""
+        at = dict(ev.at)
+        missing = [m for m in self.state.modules if m not in at]
+        if missing or len(at) != len(self.state.modules):
+            unknown = [m for m in at if m not in self.state.modules]
+            raise here.broken(f"a Halt must give every module's place: missing {', '.join(missing) or '-'}, "
+                              f"unknown {', '.join(unknown) or '-'}")
+        self.halted = ev
+        self.quiesced = True
+
 
 # --- the core ----------------------------------------------------------------------
 
@@ -537,7 +554,11 @@ def resume(scenario: Scenario, events: Sequence[tuple[int, object]]) -> tuple[Ve
             replay.event(index, line, ev)
     except _Broken as broken:
         return Verdict(len(events), broken.violation), replay.engine
-    return Verdict(len(events), complete=replay.quiesced), replay.engine
+    return Verdict(len(events), complete=replay.quiesced, halted=_why(replay)), replay.engine
+
+
+def _why(replay: _Replay) -> str | None:
+    return None if replay.halted is None else f"t={replay.halted.t:.3f}: {replay.halted.reason}"
 
 
 def validate(scenario: Scenario, events: Sequence[tuple[int, object]], complete: bool = False) -> Verdict:
@@ -553,7 +574,7 @@ def validate(scenario: Scenario, events: Sequence[tuple[int, object]], complete:
     except _Broken as broken:
         return Verdict(len(events), broken.violation)
     if replay.quiesced:
-        return Verdict(len(events))
+        return Verdict(len(events), halted=_why(replay))
     if complete:
         line = (events[-1][0] + 1) if events else 1
         return Verdict(len(events), Violation(len(events) + 1, line, END, "",

@@ -193,10 +193,59 @@ def run_verb(args, out: TextIO, err: TextIO) -> int:
             return BAD_INPUT
     elif not (Path(args.data) / "journal.sqlite").exists():
         world = demo_world()
+    from tether.runtime.drivers.controller import ControllerError
+    controller = Path(args.controller) if args.controller else None
     try:
-        return run(Path(args.data), world, args.host, args.port, args.lease, args.durable, out=out)
-    except (JournalError, OSError) as exc:
+        return run(Path(args.data), world, args.host, args.port, args.lease, args.durable,
+                   controller=controller, use_uvloop=args.uvloop, out=out)
+    except (JournalError, ControllerError, OSError) as exc:
         err.write(f"tether: {exc}\n")
+        return BAD_INPUT
+
+
+DEFAULT_SIM_SOCKET = ".tether/sim.sock"
+
+
+def _fault(text: str) -> tuple[str, str, tuple[float, float]]:
+    parts = text.split(":")
+    if len(parts) not in (2, 3) or parts[1] not in ("drift", "stall"):
+        raise argparse.ArgumentTypeError(f"expected MODULE:drift:VX,VY or MODULE:stall, got {text!r}")
+    rate = _point(parts[2]) if len(parts) == 3 else (0.0, 0.0)
+    return parts[0], parts[1], rate
+
+
+def sim_verb(args, out: TextIO, err: TextIO) -> int:
+    """`tether sim`: serve the simulator, or (--inject, --look) talk to a running one."""
+    from tether.runtime.cells import demo_world
+    from tether.runtime.drivers.controller import ControllerError
+    from tether.runtime.drivers.remote import ask
+    socket_path = Path(args.socket)
+    if args.inject or args.look:
+        try:
+            for module, kind, rate in args.inject or ():
+                ask(socket_path, "fault", module=module, kind=kind, rate=list(rate))
+                out.write(f"tether sim: {kind} injected into {module}\n")
+            if args.look:
+                out.write(json.dumps(ask(socket_path, "look")) + "\n")
+        except ControllerError as exc:
+            err.write(f"tether sim: {exc}\n")
+            return REFUSED
+        return OK
+    if args.scenario is not None:
+        try:
+            world = parse_json(read_input(args.scenario).text)
+            scenario = load_scenario(world)
+        except TetherError as exc:
+            err.write(f"tether sim: {exc}\n")
+            return BAD_INPUT
+    else:
+        scenario = load_scenario(demo_world())
+    from tether.runtime.daemon.main import run_simulator
+    try:
+        socket_path.parent.mkdir(parents=True, exist_ok=True)
+        return run_simulator(socket_path, {m.id: m.at for m in scenario.modules}, out=out)
+    except OSError as exc:
+        err.write(f"tether sim: cannot serve on {socket_path}: {exc}\n")
         return BAD_INPUT
 
 
@@ -267,11 +316,22 @@ def client_verb(args, out: TextIO, err: TextIO) -> int:
                                      ("non_disturbing", args.non_disturbing)) if on]
             m = client.move(args.module, args.to, attrs)
             if args.wait and not m.final:
-                def progress(m):
-                    out.write("\r" + _show_move(m).ljust(78))
+                live = out.isatty()
+                shown = [None]
+
+                def progress(m):   # one line, redrawn on a terminal; a line per change otherwise
+                    line = _show_move(m)
+                    if live:
+                        out.write("\r" + line.ljust(78))
+                    elif line != shown[0]:
+                        out.write(line + "\n")
+                    shown[0] = line
                     out.flush()
                 m = client.wait(m.id, timeout=args.timeout, progress=progress)
-                out.write("\r")
+                if live:
+                    out.write("\r")
+                elif _show_move(m) == shown[0]:
+                    return OK if m.status != "rejected" else REFUSED
             out.write(_show_move(m) + "\n")
             return OK if m.status != "rejected" else REFUSED
         if args.verb == "cancel":
@@ -347,7 +407,18 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--data", default=".tether", help="the journal's folder (default .tether); resumed if it exists")
     p.add_argument("--scenario", help="the world to start from (its requests are not submitted)")
     p.add_argument("--lease", type=float, default=30.0, help="s a session lives without a call (default 30)")
-    p.add_argument("--durable", action="store_true", help="synchronous=FULL: commits survive a power loss too")
+    p.add_argument("--durable", action="store_true",
+                   help="synchronous=FULL, commits grouped on a writer thread: they survive a power loss too")
+    p.add_argument("--controller", metavar="SOCKET",
+                   help=f"drive a running `tether sim` at this socket (e.g. {DEFAULT_SIM_SOCKET}) instead of the "
+                        "simulator in this process")
+    p.add_argument("--uvloop", action="store_true", help="run on uvloop instead of the stock asyncio loop")
+    p = verbs.add_parser("sim", help="the kinematic simulator as its own process, on a local socket")
+    p.add_argument("--socket", default=DEFAULT_SIM_SOCKET, help=f"the Unix socket (default {DEFAULT_SIM_SOCKET})")
+    p.add_argument("--scenario", help="the world whose modules it simulates (default the demo cell)")
+    p.add_argument("--inject", type=_fault, action="append", metavar="MODULE:KIND[:VX,VY]",
+                   help="inject a fault into a running simulator: drift (at VX,VY mm/s) or stall")
+    p.add_argument("--look", action="store_true", help="print a running simulator's positions")
     url = dict(default="http://127.0.0.1:8765", help="the daemon (default the local one)")
     p = verbs.add_parser("move", help="ask a running daemon to move a module")
     p.add_argument("module")
@@ -373,6 +444,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.verb == "run":
         return run_verb(args, sys.stdout, sys.stderr)
+    if args.verb == "sim":
+        return sim_verb(args, sys.stdout, sys.stderr)
     if args.verb in ("move", "status", "watch", "cancel"):
         return client_verb(args, sys.stdout, sys.stderr)
     if args.verb == "trace":

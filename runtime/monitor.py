@@ -62,6 +62,22 @@ def collisions(bodies: Mapping[str, Body], positions: Mapping[str, tuple[float, 
     return [(a, b) for i, (a, ra) in enumerate(boxes) for b, rb in boxes[i + 1:] if boxes_collide(ra, rb)]
 
 
+TRACKING = 2.0   # mm: how far a module may be from where its recorded motion puts it
+
+
+def tracking_errors(expected: Mapping[str, tuple[float, float]], reported: Mapping[str, tuple[float, float]],
+                    limit: float = TRACKING) -> list[tuple[str, float]]:
+    """The modules further than ``limit`` from where they should be (a module
+    drifting off its path or its place, a module that stalled), worst first."""
+    off = []
+    for mid, (x, y) in expected.items():
+        rx, ry = reported[mid]
+        err = math.hypot(rx - x, ry - y)
+        if err > limit:
+            off.append((mid, err))
+    return sorted(off, key=lambda o: -o[1])
+
+
 @dataclass(frozen=True, slots=True)
 class Collision:
     t: float

@@ -22,7 +22,8 @@ STRATEGY = {"time": times, "number": st.floats(-1e7, 1e7, allow_nan=False), "nam
             "int": st.integers(-10**6, 10**6), "point": points,
             "path": st.lists(points, min_size=1, max_size=4).map(tuple),
             "names": st.lists(names, max_size=3).map(tuple), "owner": st.none() | names,
-            "waiting": st.lists(st.tuples(names, st.text(max_size=20)), max_size=3).map(tuple)}
+            "waiting": st.lists(st.tuples(names, st.text(max_size=20)), max_size=3).map(tuple),
+            "places": st.dictionaries(names, points, max_size=4).map(lambda d: tuple(d.items()))}
 
 
 def events():
@@ -56,7 +57,7 @@ def test_the_table_names_every_action_of_the_spec_and_nothing_else():
                        "LeaveProcess", "CancelRequest"}
     recorded = {k.spec for k in EVENTS.values() if k.spec is not None}
     assert recorded == actions
-    assert [name for name, k in EVENTS.items() if k.spec is None] == ["Quiesce"]
+    assert [name for name, k in EVENTS.items() if k.spec is None] == ["Quiesce", "Halt"]   # a run's last words
 
 
 def test_optional_fields_may_be_left_out():

@@ -19,6 +19,11 @@ WebSocket also takes ``?token=``, since browsers cannot set its headers):
   ``since`` replays what followed event N from the journal. Each client has
   its own bounded queue and sender; one that stops reading is closed (1008)
   and never slows the control loop.
+- ``GET /v1/``: a JSON index of the API.
+- ``GET /``: the live display (static/index.html), and ``GET /static/{name}``
+  its script and style sheet: plain files of this package, nothing built,
+  nothing fetched from elsewhere. The display is a client like any other: it
+  opens a session of its own and uses only the routes above.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ import json
 import math
 import re
 import traceback
+from importlib.resources import files
 
 import msgspec
 from aiohttp import WSCloseCode, WSMsgType, web
@@ -47,6 +53,11 @@ class MoveBody(msgspec.Struct, forbid_unknown_fields=True):
     to: tuple[float, float]
     attributes: list[str] = []
 
+
+STATIC = files("tether.runtime.daemon") / "static"
+STATIC_TYPES = {".html": "text/html", ".js": "text/javascript", ".css": "text/css",
+                ".svg": "image/svg+xml", ".png": "image/png"}
+STATIC_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9_.-]*")
 
 DAEMON = web.AppKey("daemon", Daemon)
 SOCKETS = web.AppKey("sockets", set)
@@ -99,7 +110,7 @@ async def create_session(request: web.Request) -> web.Response:
     body = _decode(await request.read(), SessionBody)
     if body.lease is not None and not (math.isfinite(body.lease) and 1.0 <= body.lease <= MAX_LEASE):
         raise ApiError(400, "invalid", f"lease must be between 1 and {MAX_LEASE:g} s", "lease")
-    s, token = daemon.new_session(body.lease)
+    s, token = await daemon.new_session(body.lease)
     return _json({"id": s.id, "token": token, "lease": s.lease}, 201)
 
 
@@ -108,7 +119,7 @@ async def delete_session(request: web.Request) -> web.Response:
     s = daemon.authenticate(_token(request))
     if s.id != request.match_info["sid"]:
         raise ApiError(403, "forbidden", "a session may end only itself")
-    daemon.end_session(s)
+    await daemon.end_session(s)
     return _json({"id": s.id, "left": True})
 
 
@@ -121,7 +132,7 @@ async def submit_move(request: web.Request) -> web.Response:
             raise ApiError(400, "invalid", "coordinates must be finite numbers", f"to[{i}]")
     if not body.module:
         raise ApiError(400, "invalid", "module must be a non-empty string", "module")
-    return _json(daemon.submit(s, body.module, (float(body.to[0]), float(body.to[1])), tuple(body.attributes)), 201)
+    return _json(await daemon.submit(s, body.module, (float(body.to[0]), float(body.to[1])), tuple(body.attributes)), 201)
 
 
 async def get_move(request: web.Request) -> web.Response:
@@ -141,7 +152,7 @@ async def list_moves(request: web.Request) -> web.Response:
 
 async def cancel_move(request: web.Request) -> web.Response:
     daemon = request.app[DAEMON]
-    return _json(daemon.cancel(daemon.authenticate(_token(request)), request.match_info["rid"]))
+    return _json(await daemon.cancel(daemon.authenticate(_token(request)), request.match_info["rid"]))
 
 
 async def get_state(request: web.Request) -> web.Response:
@@ -150,8 +161,30 @@ async def get_state(request: web.Request) -> web.Response:
 
 async def index(request: web.Request) -> web.Response:
     daemon = request.app[DAEMON]
-    return _json({"service": "tether", "api": "/v1/", "state": "/v1/state", "events": "/v1/events",
+    return _json({"service": "tether", "api": "/v1/", "display": "/", "state": "/v1/state", "events": "/v1/events",
                   "modules": [m.id for m in daemon.world.modules]})
+
+
+def _static_file(name: str) -> web.Response:
+    """A file of the display, read afresh each time (they are small), never cached stale."""
+    suffix = name[name.rfind("."):] if "." in name else ""
+    kind = STATIC_TYPES.get(suffix)
+    if kind is None or not STATIC_NAME.fullmatch(name) or ".." in name:
+        raise ApiError(404, "not_found", f"no static file {name!r}")
+    try:
+        body = (STATIC / name).read_bytes()
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
+        raise ApiError(404, "not_found", f"no static file {name!r}") from None
+    charset = "utf-8" if kind.startswith("text/") or kind.endswith("+xml") else None
+    return web.Response(body=body, content_type=kind, charset=charset, headers={"Cache-Control": "no-cache"})
+
+
+async def display(request: web.Request) -> web.Response:
+    return _static_file("index.html")
+
+
+async def static(request: web.Request) -> web.Response:
+    return _static_file(request.match_info["name"])
 
 
 async def events(request: web.Request) -> web.StreamResponse:
@@ -209,7 +242,9 @@ def make_app(daemon: Daemon) -> web.Application:
     app = web.Application(middlewares=[errors], client_max_size=MAX_BODY)
     app[DAEMON] = daemon
     app[SOCKETS] = set()
-    app.router.add_get("/", index)
+    app.router.add_get("/", display)
+    app.router.add_get("/static/{name}", static)
+    app.router.add_get("/v1/", index)
     app.router.add_post("/v1/sessions", create_session)
     app.router.add_delete("/v1/sessions/{sid}", delete_session)
     app.router.add_post("/v1/moves", submit_move)

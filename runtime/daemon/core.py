@@ -9,22 +9,33 @@ happened and carries out what it decides.
   session's id. A session holds a bearer token (only its SHA-256 hash is
   kept) and a lease, renewed by every call; an expired lease, like
   ``DELETE /v1/sessions/{id}``, is the spec's LeaveProcess.
-- **A control cycle** (:meth:`Daemon.cycle`) polls the controller for
-  completions and feeds them to the engine, runs the engine's cycle, sends
-  the controller the paths to execute, records everything in the journal,
-  publishes the events to the WebSocket subscribers, and checks the
-  shadows at the controller's positions with the independent monitor. A
-  cycle runs on the periodic tick, at once on a request's arrival (so its
-  answer already says whether it was rejected, committed or started), and
-  when the engine says it needs one.
+- **A step** (:meth:`Daemon._step`) is one turn of the engine, under one
+  lock: one look at the controller (:class:`~tether.runtime.drivers.
+  controller.Report`: the motions that ended, fed to the engine at their
+  kinematic times, and every position), then what arrived (a request, a
+  cancel, a departure: at the report's instant), then the engine's cycle
+  at the same instant, so a request's answer already says whether it was
+  rejected, committed or started. Its records go to the journal; once they
+  are committed (the lock released meanwhile, so that commits can be
+  grouped), the events are published to the WebSocket subscribers and the
+  controller gets the paths to execute: nothing reaches the hardware that
+  the journal does not hold. A step runs on the periodic tick, on every
+  arrival and when the engine says it needs one.
+- **The monitor** checks every report, sharing no code with the contour
+  kernel: no two shadows overlap at the controller's positions, and every
+  module is where its recorded motion says (tracking). On a violation the
+  daemon *halts*: every module stopped, a ``Halt`` event journaled, new
+  moves refused (409), the incident reported in ``/v1/state``.
 - **The journal** holds the trace and the records; a request is
   acknowledged only once they are committed. After a restart the trace is
   replayed through the model's replay, which hands back the engine in the
-  state the trace left it, and the controller is told to go on with the
-  motions that were under way.
+  state the trace left it, and the daemon reconciles it with what the
+  controller reports: motions under way go on, a completion lost in the
+  crash is fed at its kinematic time, a path that never reached the
+  controller is sent with its recorded start; anything else halts the cell.
 
-Everything here runs on the event loop's thread, so the engine is never
-used concurrently; nothing here awaits.
+Everything here runs on the event loop's thread; the lock keeps the engine
+and the conversation with the controller one step at a time.
 """
 
 from __future__ import annotations
@@ -42,15 +53,18 @@ from pathlib import Path
 
 from tether.model.engine import Engine, EngineError, Output
 from tether.model.errors import TetherError
-from tether.model.kinematics import path_time
+from tether.model.kinematics import path_time, position_at
 from tether.model.replay import resume
 from tether.model.scenario import load_scenario
 from tether.model.scheduler import RequestRecord, Status
 from tether.model.world import Request, Scenario
+from tether.model.tolerance import same_point, same_time
 from tether.runtime.clock import Clock, EpochClock
-from tether.runtime.daemon.journal import Journal, JournalError, SessionRow
-from tether.runtime.drivers.simulated import SimulatedController
-from tether.runtime.monitor import Body, collisions
+from tether.runtime.daemon.journal import Batch, Journal, JournalError, SessionRow, Writer
+from tether.runtime.drivers.controller import ControllerError, Driver, Report
+from tether.runtime.drivers.local import LocalDriver
+from tether.runtime.drivers.remote import RemoteDriver
+from tether.runtime.monitor import TRACKING, Body, collisions, tracking_errors
 
 DEFAULT_LEASE = 30.0      # s a session lives without a call
 SUBSCRIBER_QUEUE = 2048   # events a WebSocket client may fall behind before it is dropped
@@ -110,7 +124,9 @@ class Stats:
 
     def __init__(self, keep: int = 4096) -> None:
         self.lateness: deque[float] = deque(maxlen=keep)
-        self.decisions: deque[float] = deque(maxlen=keep)
+        self.decisions: deque[float] = deque(maxlen=keep)   # the engine's compute per step
+        self.steps: deque[float] = deque(maxlen=keep)       # a whole step: controller, engine, journal
+        self.gc_pauses: deque[float] = deque(maxlen=keep)   # collections while serving (gc.callbacks)
         self.cycles = 0
 
     @staticmethod
@@ -123,26 +139,32 @@ class Stats:
 
     def report(self) -> dict:
         return {"cycles": self.cycles, "tick_lateness": self._summary(self.lateness),
-                "decision_time": self._summary(self.decisions)}
+                "decision_time": self._summary(self.decisions), "step_time": self._summary(self.steps),
+                "gc_pauses": self._summary(self.gc_pauses)}
 
 
 class Daemon:
     """The workcell's controller: see the module docstring."""
 
-    def __init__(self, world: Scenario, world_doc: dict, journal: Journal, clock: Clock,
-                 controller: SimulatedController, engine: Engine, lease: float = DEFAULT_LEASE,
+    def __init__(self, world: Scenario, world_doc: dict, journal: Journal, writer: Writer, clock: Clock,
+                 driver: Driver, engine: Engine, lease: float = DEFAULT_LEASE,
                  perf: Callable[[], float] = time.perf_counter) -> None:
         self.world, self.world_doc = world, world_doc
-        self.journal, self.clock, self.controller, self.engine = journal, clock, controller, engine
+        self.journal, self.writer, self.clock, self.driver, self.engine = journal, writer, clock, driver, engine
         self.lease = lease
         self.perf = perf
+        self.lock = asyncio.Lock()                  # one step at a time: the engine and the controller's conversation
         self.sessions: dict[str, Session] = {}
         self.progress: dict[str, dict] = {}         # rid -> what the trace says of its own move
         self.owners: dict[str, str] = {}            # rid -> session id, for open requests
+        self.unwritten: dict[str, tuple[str, dict]] = {}   # rid -> its last record, until committed
         self.subscribers: set[Subscriber] = set()
         self.stats = Stats()
         self.incident: dict | None = None
         self.wanted: float | None = None            # when the engine wants its next cycle
+        self.sent: set[str] = set()                 # moves whose paths the controller has
+        self.now = 0.0                              # the last step's instant: the trace's time never goes back
+        self.report: Report | None = None           # the controller's last report
         self.bodies = {m["id"]: Body(tuple(m["size"]), m["cable"], tuple(m.get("tool", [0.0, 0.0])))
                        for m in world_doc["modules"]}
         ws = world_doc["workspace"]
@@ -151,65 +173,138 @@ class Daemon:
     # --- opening: a new journal, or recovery from one --------------------------------
 
     @classmethod
-    def open(cls, data: Path | str, world_doc: dict | None, lease: float = DEFAULT_LEASE,
-             durable: bool = False) -> Daemon:
+    async def open(cls, data: Path | str, world_doc: dict | None, lease: float = DEFAULT_LEASE,
+                   durable: bool = False, controller: Path | str | None = None) -> Daemon:
         """The daemon for the journal in ``data``: a new one for ``world_doc``
         (the world only: a scenario's requests are not submitted), or the
-        one the journal records, recovered. A journal of another world is refused."""
+        one the journal records, recovered. A journal of another world is
+        refused. ``controller``: the socket of a ``tether sim`` process
+        (else the simulator runs in this process)."""
         journal = Journal(data, durable=durable)
+        try:
+            return await cls._open(journal, world_doc, lease, durable, controller)
+        except BaseException:
+            journal.close()
+            raise
+
+    @classmethod
+    async def _open(cls, journal: Journal, world_doc: dict | None, lease: float, durable: bool,
+                    controller: Path | str | None) -> Daemon:
         recorded = journal.meta("world")
         if recorded is None:
             if world_doc is None:
                 raise JournalError(f"{journal.path} is empty and no world was given")
             doc = {k: v for k, v in world_doc.items() if k != "requests"}
-            world = load_scenario(json.loads(json.dumps(doc)))
-            journal.set_meta(world=json.dumps(doc), origin=repr(time.time()))
+            journal.set_meta(origin=repr(time.time()))
         else:
             doc = json.loads(recorded)
             if world_doc is not None and {k: v for k, v in world_doc.items() if k != "requests"} != doc:
                 raise JournalError(f"{journal.path} records another world; start with an empty --data "
                                    "directory, or without --scenario to resume it")
-            world = load_scenario(doc)
-        clock = EpochClock(float(journal.meta("origin")))
+        origin = float(journal.meta("origin"))
+        clock = EpochClock(origin)
+        remote = None
+        if controller is not None:
+            remote = await RemoteDriver.connect(controller, origin)
+            try:
+                ids = sorted(m["id"] for m in doc["modules"])
+                if sorted(remote.modules) != ids:
+                    raise JournalError(f"the simulator at {controller} has modules {', '.join(sorted(remote.modules))}"
+                                       f", the world {', '.join(ids)}")
+                if recorded is None:   # a new journal starts from where the controller's modules are
+                    doc = await _adopt_positions(doc, remote)
+            except BaseException:
+                await remote.close()
+                raise
+        if recorded is None:
+            load_scenario(json.loads(json.dumps(doc)))   # refuse a bad world before recording it
+            journal.set_meta(world=json.dumps(doc))
+        world = load_scenario(doc)
         events = journal.events()
         verdict, engine = resume(world, [(seq, ev) for seq, ev in events])   # the rules of tether validate
         if not verdict.valid:
             raise JournalError(f"the journal's trace does not replay: {verdict}")
-        controller = SimulatedController({mid: u.at for mid, u in engine.state.modules.items()}, clock)
-        daemon = cls(world, doc, journal, clock, controller, engine, lease)
+        halt = events[-1][1] if events and events[-1][1]["action"] == "Halt" else None
+        if remote is not None:
+            driver: Driver = remote
+        else:
+            rest = halt["at"] if halt else {mid: u.at for mid, u in engine.state.modules.items()}
+            driver = LocalDriver(rest, clock)
+        daemon = cls(world, doc, journal, Writer(journal, grouped=durable), clock, driver, engine, lease)
         daemon._recover(events)
-        incident = journal.meta("incident")
-        if incident is not None:
-            daemon.incident = json.loads(incident)
+        if halt is not None:
+            daemon.incident = {"t": halt["t"], "reason": halt["reason"]}
+            await driver.stop()
+            daemon.report = await driver.sync()
+        else:
+            await daemon._reconcile()
         return daemon
 
     def _recover(self, events: list[tuple[int, dict]]) -> None:
-        """Sessions, owners of open requests and their progress, and the
-        motions under way (the simulated modules went on by the kinematics)."""
+        """Sessions, owners of open requests and their progress."""
         for row in self.journal.sessions():
             self.sessions[row.id] = Session(row.id, row.token_hash, row.created, row.lease_until, row.left_at, row.lease)
         for rid, e in self.engine.requests.items():
             self.owners[rid] = e.process
         for _, ev in events:
             self._note(ev)
-        for mv in self.engine.state.moves.values():
-            if mv.started is not None:
-                self.controller.execute(mv.module, list(mv.path), self.world.profile, start=mv.started)
+        if events:
+            self.now = events[-1][1]["t"]
         now = self.clock.now()
         for s in self.sessions.values():   # a restart is no one's fault: leases start afresh
             if s.left_at is None:
                 s.lease_until = max(s.lease_until, now + s.lease)
         self.journal.record(sessions=[s.row() for s in self.sessions.values()])
 
+    async def _reconcile(self) -> None:
+        """The journal's motions against the controller's (see the module
+        docstring); anything that does not fit halts the cell."""
+        async with self.lock:
+            report = await self.driver.sync()
+            st, profile = self.engine.state, self.world.profile
+            ended = {c.module_id: c for c in report.completed if not c.stopped}
+            feed, problems = [], []
+            for mid, u in st.modules.items():
+                mv = st.moves.get(u.move) if u.move is not None else None
+                mv = mv if mv is not None and mv.started is not None else None
+                pos, run = report.positions[mid], report.running.get(mid)
+                if mv is None:
+                    if run is not None:
+                        problems.append(f"{mid} is executing a path the journal does not know")
+                    elif not same_point(pos, u.at):
+                        problems.append(f"{mid} is at {_show(pos)}, the journal has it at {_show(u.at)}")
+                    continue
+                finish = mv.started + path_time(profile, mv.path)
+                if run is not None:
+                    if len(run.path) == len(mv.path) and all(map(same_point, run.path, mv.path)) \
+                            and same_time(run.start, mv.started):
+                        self.sent.add(mv.id)
+                    else:
+                        problems.append(f"{mid} is executing another path than the journal's {mv.id}")
+                elif mid in ended and same_point(ended[mid].at, mv.path[-1]):
+                    feed.append((ended[mid].t, mid, ended[mid].at))
+                elif same_point(pos, mv.path[-1]):     # its completion was lost with the last daemon
+                    feed.append((finish, mid, mv.path[-1]))
+                elif same_point(pos, mv.path[0]):      # its path never reached the controller
+                    await self.driver.execute(mid, list(mv.path), profile, start=mv.started)
+                    self.sent.add(mv.id)
+                else:
+                    problems.append(f"{mid} is at {_show(pos)}, off the path of its move {mv.id}")
+            for t, mid, at in sorted(feed):
+                self._apply(self.engine.completed(mid, at, t), t)
+            self.report = report
+        if problems:
+            await self.halt("recovery: " + "; ".join(problems))
+
     # --- sessions --------------------------------------------------------------------
 
-    def new_session(self, lease: float | None = None) -> tuple[Session, str]:
+    async def new_session(self, lease: float | None = None) -> tuple[Session, str]:
         token = secrets.token_hex(16)   # 128 bits
         now = self.clock.now()
         lease = self.lease if lease is None else lease
         s = Session("s" + secrets.token_hex(6), _hash(token), now, now + lease, lease=lease)
         self.sessions[s.id] = s
-        self.journal.record(sessions=[s.row()])
+        await self.writer.write(Batch(sessions=[s.row()]))
         return s, token
 
     def authenticate(self, token: str | None) -> Session:
@@ -224,35 +319,36 @@ class Daemon:
                 return s
         raise ApiError(401, "unauthorized", "unknown session token")
 
-    def end_session(self, s: Session) -> None:
+    async def end_session(self, s: Session) -> None:
         """The session leaves: the spec's LeaveProcess."""
-        if s.left_at is not None:
+        def leave(now: float) -> None:
+            if s.left_at is None:
+                s.left_at = now
+                self._apply(self.engine.leave(s.id, now), now, sessions=[s.row()])
+        if self.incident is not None:   # halted: the session ends, the engine is told nothing more
+            if s.left_at is None:
+                s.left_at = self.clock.now()
+                await self.writer.write(Batch(sessions=[s.row()]))
             return
-        self._settle()
-        now = self.clock.now()
-        s.left_at = now
-        self._apply(self.engine.leave(s.id, now), now, sessions=[s.row()])
-        self.cycle(now)
+        await self._step(leave)
 
-    def expire_leases(self) -> list[str]:
+    async def expire_leases(self) -> list[str]:
         now = self.clock.now()
         gone = [s for s in self.sessions.values() if s.left_at is None and s.lease_until < now]
         for s in gone:
-            self.end_session(s)
+            await self.end_session(s)
         return [s.id for s in gone]
 
     # --- moves ---------------------------------------------------------------------------
 
-    def submit(self, s: Session, module: str, to: tuple[float, float], attributes: tuple[str, ...]) -> dict:
-        if self.incident is not None:
-            raise ApiError(409, "halted", f"the cell is halted: {self.incident['reason']}")
-        self._settle()
-        now = self.clock.now()
-        out = self.engine.submit(Request(s.id, module, to, attributes), now)
-        rid = out.events[0].request
-        self.owners[rid] = s.id
-        self._apply(out, now)
-        self.cycle(now)   # a request's arrival runs a cycle: the answer says what became of it
+    async def submit(self, s: Session, module: str, to: tuple[float, float], attributes: tuple[str, ...]) -> dict:
+        def arrive(now: float) -> str:
+            out = self.engine.submit(Request(s.id, module, to, attributes), now)
+            rid = out.events[0].request
+            self.owners[rid] = s.id
+            self._apply(out, now)
+            return rid
+        rid = await self._step(arrive)
         return self.move(s, rid)
 
     def move(self, s: Session, rid: str) -> dict:
@@ -261,7 +357,7 @@ class Daemon:
             if e.process != s.id:
                 raise ApiError(403, "forbidden", f"move {rid} belongs to another session")
             return self._move_object(e)
-        found = self.journal.request(rid)
+        found = self.unwritten.get(rid) or self.journal.request(rid)
         if found is None:
             raise ApiError(404, "not_found", f"no move {rid}")
         owner, body = found
@@ -271,26 +367,26 @@ class Daemon:
 
     def moves(self, s: Session, status: str | None = None) -> list[dict]:
         done = {b["id"]: b for b in self.journal.requests_of(s.id)}
+        done.update({rid: body for rid, (owner, body) in self.unwritten.items() if owner == s.id})
         live = {rid: self._move_object(e) for rid, e in self.engine.requests.items() if e.process == s.id}
         out = list({**done, **live}.values())
         return [m for m in out if status is None or m["status"] == status]
 
-    def cancel(self, s: Session, rid: str) -> dict:
-        e = self.engine.requests.get(rid)
-        if e is None:
-            self.move(s, rid)   # 404 or 403, else it is finished:
-            raise ApiError(409, "finished", f"move {rid} is {self.move(s, rid)['status']} already")
-        if e.process != s.id:
-            raise ApiError(403, "forbidden", f"move {rid} belongs to another session")
-        self._settle()
-        now = self.clock.now()
-        try:
-            out = self.engine.cancel(rid, s.id, now)
-        except EngineError as refused:
-            raise ApiError(409, "committed" if e.status in (Status.COMMITTED, Status.MOVING) else "conflict",
-                           str(refused)) from None
-        self._apply(out, now)
-        self.cycle(now)
+    async def cancel(self, s: Session, rid: str) -> dict:
+        def withdraw(now: float) -> None:
+            e = self.engine.requests.get(rid)
+            if e is None:
+                body = self.move(s, rid)   # 404 or 403, else it is finished:
+                raise ApiError(409, "finished", f"move {rid} is {body['status']} already")
+            if e.process != s.id:
+                raise ApiError(403, "forbidden", f"move {rid} belongs to another session")
+            try:
+                out = self.engine.cancel(rid, s.id, now)
+            except EngineError as refused:
+                raise ApiError(409, "committed" if e.status in (Status.COMMITTED, Status.MOVING) else "conflict",
+                               str(refused)) from None
+            self._apply(out, now)
+        await self._step(withdraw)
         return self.move(s, rid)
 
     def _move_object(self, e: RequestRecord) -> dict:
@@ -305,62 +401,149 @@ class Daemon:
             out["reason"] = e.reason
         return out
 
-    # --- the control cycle ---------------------------------------------------------------
+    # --- the step ------------------------------------------------------------------------
 
-    def cycle(self, now: float | None = None) -> None:
-        """One control cycle (see the module docstring). ``now``: the time
-        of what just arrived (a request, a cancel, a departure), settled
-        already, so that its verdict comes at the same instant."""
-        if self.incident is not None:
-            return
-        began = self.perf()
-        if now is None:
-            self._settle()
-            now = self.clock.now()
-        out = self.engine.cycle(now)
-        for cmd in out.commands:   # time-stamped: the motion runs exactly as the trace's Start says
-            self.controller.execute(cmd.module, list(cmd.path), self.world.profile, start=now)
-        self._apply(out, now)
-        self.wanted = self.engine.wake(now)
-        self.stats.decisions.append(self.perf() - began)
-        self.stats.cycles += 1
-        self._watch(now)
+    async def cycle(self) -> None:
+        """A control cycle on the tick: a step with nothing arriving."""
+        await self._step(None)
 
-    def _settle(self) -> None:
-        """Motions that ended, to the engine, each at its kinematic time:
-        before anything else happens now, so the trace's times never go back."""
-        for done in self.controller.poll_completed():
+    async def _step(self, arrival: Callable[[float], object] | None):
+        """One step (see the module docstring). ``arrival(now)`` is what
+        came in; it may refuse with an ApiError before changing anything.
+        Returns what ``arrival`` returned."""
+        async with self.lock:
+            if self.incident is not None:   # nothing the engine decides follows a Halt in the trace
+                if arrival is None:
+                    return None
+                raise ApiError(409, "halted", f"the cell is halted: {self.incident['reason']}")
+            began = self.perf()
+            try:
+                report = await self.driver.sync()
+            except ControllerError as lost:
+                hit = f"the controller does not answer: {lost}"
+                result, out, written = None, None, None
+            else:
+                now = self._settle(report)
+                thought = self.perf()
+                result = arrival(now) if arrival is not None else None
+                out = self.engine.cycle(now)
+                written = self._apply(out, now)
+                self.wanted = self.engine.wake(now)
+                self.stats.decisions.append(self.perf() - thought)
+                self.stats.cycles += 1
+                hit = self._check(report)
+                self.stats.steps.append(self.perf() - began)
+        if out is not None:
+            await written   # committed before anyone is told or anything moves
+            await self._send(out.commands, now)
+        if hit is not None:
+            await self.halt(hit)
+        return result
+
+    def _settle(self, report: Report) -> float:
+        """The motions that ended, to the engine, each at its kinematic time;
+        the step's instant is the report's, so nothing that ended by then is
+        missed and the trace's times never go back."""
+        for done in report.completed:
             if not done.stopped:
+                mv = self.engine.state.modules[done.module_id].move
                 self._apply(self.engine.completed(done.module_id, done.at, done.t), done.t)
+                self.sent.discard(mv)
+        self.report = report
+        self.now = max(self.now, report.t)
+        return self.now
 
-    def _watch(self, now: float) -> None:
-        """The independent monitor, at the controller's positions."""
+    async def _send(self, commands, now: float) -> None:
+        """The paths to execute, time-stamped with their step's instant."""
+        if not commands:
+            return
+        async with self.lock:
+            for cmd in commands:
+                if self.incident is not None:   # halted meanwhile: nothing more moves
+                    return
+                try:
+                    await self.driver.execute(cmd.module, list(cmd.path), self.world.profile, start=now)
+                except ControllerError as refused:
+                    refusal = f"the controller refused the path of {cmd.module}: {refused}"
+                    break
+                self.sent.add(cmd.move)
+            else:
+                return
+        await self.halt(refusal)
+
+    def _check(self, report: Report) -> str | None:
+        """The independent monitor on the controller's report: shadows, then tracking."""
         width, height, clearance = self.platen
-        hits = collisions(self.bodies, self.controller.positions(), width, height, clearance)
+        hits = collisions(self.bodies, report.positions, width, height, clearance)
         if hits:
             a, b = hits[0]
-            self.halt(f"the shadows of {a} and {b} overlap at t={now:.3f}")
+            return f"the shadows of {a} and {b} overlap at t={report.t:.3f}"
+        st, profile = self.engine.state, self.world.profile
+        expected = {}
+        for mid, u in st.modules.items():
+            mv = st.moves.get(u.move) if u.move is not None else None
+            if mv is not None and mv.started is not None:
+                if mv.id in self.sent:
+                    expected[mid] = position_at(profile, mv.path, report.t - mv.started)
+            else:
+                expected[mid] = u.at
+        off = tracking_errors(expected, report.positions, TRACKING)
+        if off:
+            mid, err = off[0]
+            return (f"{mid} is {err:.2f} mm from where its motion puts it at t={report.t:.3f} "
+                    f"(tracking limit {TRACKING:g} mm)")
+        return None
 
-    def halt(self, reason: str) -> None:
-        """Stop every module and refuse new moves (a safety incident)."""
+    async def halt(self, reason: str) -> None:
+        """Stop every module and refuse new moves (a safety incident): the
+        Halt event, with where every module came to rest, is journaled."""
         if self.incident is not None:
             return
-        self.controller.stop()
-        self.incident = {"t": self.clock.now(), "reason": reason}
-        self.journal.set_meta(incident=json.dumps(self.incident))
+        self.incident = {"t": self.now, "reason": reason}
+        async with self.lock:
+            at = dict(self.report.positions) if self.report is not None else {}
+            try:
+                await self.driver.stop()
+                report = await self.driver.sync()
+                at, t = dict(report.positions), max(self.now, report.t)
+                self.report = report
+            except ControllerError as exc:
+                reason += f" (and the controller did not answer the stop: {exc})"
+                t = self.now
+            self.now = t
+            self.incident = {"t": t, "reason": reason}
+            ev = {"t": t, "action": "Halt", "reason": reason, "at": {m: list(p) for m, p in at.items()}}
+            written = self._write([ev], [], (), {"incident": json.dumps(self.incident)})
+        await written
 
-    def _apply(self, out: Output, now: float, sessions=()) -> None:
-        """Journal what the engine decided (committed before anyone is told), then publish."""
+    def _apply(self, out: Output, now: float, sessions=()) -> asyncio.Future:
+        """Journal what the engine decided; publish once it is committed."""
         bodies = [e.to_json() for e in out.events]
         for ev in bodies:
             self._note(ev)
         records = [(e.id, self.owners.pop(e.id, e.process), self._move_object(e)) for e in out.retired]
         for e in out.retired:
             self.progress.pop(e.id, None)
-        seqs = self.journal.record(bodies, records, sessions)
-        for seq, ev in zip(seqs, bodies):
-            for sub in list(self.subscribers):
-                sub.offer((seq, {**ev, "seq": seq}))
+        return self._write(bodies, records, sessions)
+
+    def _write(self, bodies: list[dict], records: list, sessions, meta: dict | None = None) -> asyncio.Future:
+        for rid, owner, body in records:
+            self.unwritten[rid] = (owner, body)
+        fut = self.writer.write(Batch(bodies, records, list(sessions), meta or {}))
+
+        def written(f: asyncio.Future) -> None:
+            for rid, _, _ in records:
+                self.unwritten.pop(rid, None)
+            if f.cancelled() or f.exception() is not None:
+                return
+            for seq, ev in zip(f.result(), bodies):
+                for sub in list(self.subscribers):
+                    sub.offer((seq, {**ev, "seq": seq}))
+        if fut.done():
+            written(fut)
+        else:
+            fut.add_done_callback(written)
+        return fut
 
     def _note(self, ev: dict) -> None:
         """What a client sees of its request's own move: path, predicted times, start, finish."""
@@ -384,33 +567,60 @@ class Daemon:
 
     def state(self) -> dict:
         now = self.clock.now()
-        positions = self.controller.positions()
+        report = self.report
         st = self.engine.state
         modules = []
         for m in self.world.modules:
             u = st.modules[m.id]
             queue = [{"id": r, "session": st.requests[r].process, "waiting_for": st.waiting_reason(st.requests[r])[0]}
                      for r in (u.owner_queue + u.others_queue)]
-            entry = {"id": m.id, "at": list(positions[m.id]), "size": list(m.size), "cable": m.cable.value,
+            at = report.positions[m.id] if report is not None else u.at
+            entry = {"id": m.id, "at": list(at), "size": list(m.size), "cable": m.cable.value,
                      "tool": list(m.tool), "state": st.module_state(m.id).value, "owner": u.owner, "queue": queue}
             if u.move is not None:
                 mv = st.moves[u.move]
                 entry["move"] = {"id": mv.id, "request": mv.request, "path": [list(p) for p in mv.path],
                                  "started": mv.started, "predicted_finish": mv.predicted_finish}
             modules.append(entry)
-        return {"t": now, "workspace": self.world_doc["workspace"], "profile": self.world_doc["profile"],
+        return {"t": now, "positions_t": report.t if report is not None else None,
+                "workspace": self.world_doc["workspace"], "profile": self.world_doc["profile"],
                 "modules": modules, "seq": self.journal.last_seq(), "incident": self.incident,
+                "controller": self.driver.describe(),
                 "sessions": sum(1 for s in self.sessions.values() if s.left_at is None),
-                "stats": self.stats.report()}
+                "stats": {**self.stats.report(), "journal": self.writer.report()}}
 
-    def close(self) -> None:
-        """Shutting down: the journal closed. Motions under way are not
-        stopped: a controller runs its buffered paths to their end, and the
-        restarted daemon takes them up where the kinematics put them."""
-        self.journal.close()
+    async def close(self) -> None:
+        """Shutting down: the journal flushed and closed, the controller let
+        go. Motions under way are not stopped: a controller runs its
+        buffered paths to their end, and the restarted daemon takes them up
+        where they are."""
+        async with self.lock:
+            self.writer.close()
+            self.journal.close()
+            await self.driver.close()
 
     def trace(self) -> list[dict]:
         return [ev for _, ev in self.journal.events()]
+
+
+async def _adopt_positions(doc: dict, remote: RemoteDriver) -> dict:
+    """A new journal on a running simulator: the world's modules are where
+    the simulator has them, once they are at rest (motions left from an
+    earlier daemon are waited for; the simulator finishes them)."""
+    for _ in range(6000):   # at most ten minutes of motions left over
+        report = await remote.sync()
+        if not report.running:
+            break
+        await asyncio.sleep(0.1)
+    else:
+        raise JournalError("the simulator's modules have not come to rest")
+    modules = [{**{k: v for k, v in m.items() if k != "path"}, "at": list(report.positions[m["id"]])}
+               for m in doc["modules"]]
+    return {**doc, "modules": modules}
+
+
+def _show(p) -> str:
+    return f"({p[0]:.3f}, {p[1]:.3f})"
 
 
 def session_view(s: Session) -> dict:

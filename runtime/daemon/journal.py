@@ -19,10 +19,14 @@ resumes from is checked by the same code as ``tether validate``.
 
 from __future__ import annotations
 
+import asyncio
 import json
+import queue
 import sqlite3
+import threading
+import time
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 from tether.model.errors import TetherError
@@ -48,6 +52,16 @@ class SessionRow:
     lease_until: float
     left_at: float | None
     lease: float
+
+
+@dataclass
+class Batch:
+    """What one step of the daemon writes: events, request records, session rows, meta."""
+
+    events: list[dict] = field(default_factory=list)
+    requests: list[tuple[str, str, dict]] = field(default_factory=list)
+    sessions: list[SessionRow] = field(default_factory=list)
+    meta: dict[str, str] = field(default_factory=dict)
 
 
 class Journal:
@@ -85,20 +99,11 @@ class Journal:
                sessions: Iterable[SessionRow] = ()) -> list[int]:
         """Append events, and write request and session records, in one
         committed transaction; the events' sequence numbers."""
-        seqs = []
         with self._transaction():
-            for ev in events:
-                cur = self.db.execute("INSERT INTO events (t, body) VALUES (?, ?)", (ev["t"], json.dumps(ev)))
-                seqs.append(cur.lastrowid)
-            self.db.executemany("INSERT OR REPLACE INTO requests (id, session, body) VALUES (?, ?, ?)",
-                                [(rid, sid, json.dumps(body)) for rid, sid, body in requests])
-            self.db.executemany("INSERT OR REPLACE INTO sessions (id, token_hash, created, lease_until, left_at, lease) "
-                                "VALUES (?, ?, ?, ?, ?, ?)",
-                                [(s.id, s.token_hash, s.created, s.lease_until, s.left_at, s.lease) for s in sessions])
-        return seqs
+            return write(self.db, Batch(list(events), list(requests), list(sessions)))
 
-    def _transaction(self):
-        db = self.db
+    def _transaction(self, db: sqlite3.Connection | None = None):
+        db = self.db if db is None else db
 
         class _Tx:
             def __enter__(self):
@@ -108,6 +113,12 @@ class Journal:
                 db.execute("ROLLBACK" if kind else "COMMIT")
                 return False
         return _Tx()
+
+    def connect(self, durable: bool) -> sqlite3.Connection:
+        """A second connection to the same file (the writer thread's)."""
+        db = sqlite3.connect(self.path, isolation_level=None, check_same_thread=False)
+        db.execute(f"PRAGMA synchronous={'FULL' if durable else 'NORMAL'}")
+        return db
 
     # --- reading --------------------------------------------------------------------
 
@@ -130,3 +141,117 @@ class Journal:
     def requests_of(self, session: str) -> list[dict]:
         rows = self.db.execute("SELECT body FROM requests WHERE session = ? ORDER BY rowid", (session,)).fetchall()
         return [json.loads(body) for (body,) in rows]
+
+
+def write(db: sqlite3.Connection, batch: Batch) -> list[int]:
+    """Write one batch inside the caller's transaction; its events' sequence numbers."""
+    seqs = []
+    for ev in batch.events:
+        cur = db.execute("INSERT INTO events (t, body) VALUES (?, ?)", (ev["t"], json.dumps(ev)))
+        seqs.append(cur.lastrowid)
+    db.executemany("INSERT OR REPLACE INTO requests (id, session, body) VALUES (?, ?, ?)",
+                   [(rid, sid, json.dumps(body)) for rid, sid, body in batch.requests])
+    db.executemany("INSERT OR REPLACE INTO sessions (id, token_hash, created, lease_until, left_at, lease) "
+                   "VALUES (?, ?, ?, ?, ?, ?)",
+                   [(s.id, s.token_hash, s.created, s.lease_until, s.left_at, s.lease) for s in batch.sessions])
+    db.executemany("INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)", batch.meta.items())
+    return seqs
+
+
+class Writer:
+    """Commits batches in the order given; each batch's future resolves (to
+    its events' sequence numbers) once its transaction has committed.
+
+    ``grouped=False`` (``synchronous=NORMAL``): each batch is committed at
+    once on the caller's thread, which costs tens of microseconds; the
+    future is done when :meth:`write` returns. ``grouped=True``
+    (``--durable``, ``synchronous=FULL``): a writer thread commits
+    everything that queued up meanwhile in one transaction, so one flush to
+    the disk (milliseconds) acknowledges many batches, and the event loop
+    never waits for the disk.
+    """
+
+    def __init__(self, journal: Journal, grouped: bool) -> None:
+        self.journal, self.grouped = journal, grouped
+        self.commits = 0
+        self.batches = 0
+        self.commit_times: list[float] = []      # s per commit, the last few thousand
+        if grouped:
+            self.queue: queue.SimpleQueue = queue.SimpleQueue()
+            self.db = journal.connect(durable=True)
+            self.thread = threading.Thread(target=self._run, name="tether-journal", daemon=True)
+            self.thread.start()
+
+    def write(self, batch: Batch) -> asyncio.Future:
+        loop = asyncio.get_running_loop()
+        fut = loop.create_future()
+        if not self.grouped:
+            began = time.perf_counter()
+            with self.journal._transaction():
+                seqs = write(self.journal.db, batch)
+            self._count(1, time.perf_counter() - began)
+            fut.set_result(seqs)
+        else:
+            self.queue.put((batch, fut, loop))
+        return fut
+
+    def _count(self, batches: int, took: float) -> None:
+        self.commits += 1
+        self.batches += batches
+        self.commit_times.append(took)
+        if len(self.commit_times) > 4096:
+            del self.commit_times[:2048]
+
+    def _run(self) -> None:
+        while True:
+            first = self.queue.get()
+            if first is None:
+                return
+            items = [first]
+            stop = False
+            while True:   # everything that queued up meanwhile goes in the same commit
+                try:
+                    nxt = self.queue.get_nowait()
+                except queue.Empty:
+                    break
+                if nxt is None:
+                    stop = True
+                    break
+                items.append(nxt)
+            began = time.perf_counter()
+            try:
+                with self.journal._transaction(self.db):
+                    results = [write(self.db, batch) for batch, _, _ in items]
+            except sqlite3.Error as exc:
+                for _, fut, loop in items:
+                    loop.call_soon_threadsafe(_fail, fut, JournalError(f"the journal could not commit: {exc}"))
+            else:
+                self._count(len(items), time.perf_counter() - began)
+                for (_, fut, loop), seqs in zip(items, results):
+                    loop.call_soon_threadsafe(_resolve, fut, seqs)
+            if stop:
+                return
+
+    def close(self) -> None:
+        """Commit what is queued, then stop the thread."""
+        if self.grouped:
+            self.queue.put(None)
+            self.thread.join(timeout=10.0)
+            self.db.close()
+
+    def report(self) -> dict:
+        s = sorted(self.commit_times)
+        pick = (lambda q: s[min(len(s) - 1, int(q * (len(s) - 1)))] * 1e3) if s else (lambda q: None)
+        return {"mode": "FULL, grouped on a writer thread" if self.grouped else "NORMAL",
+                "commits": self.commits, "batches": self.batches,
+                "commit_p50_ms": pick(0.5), "commit_p99_ms": pick(0.99)}
+
+
+def _resolve(fut: asyncio.Future, seqs: list[int]) -> None:
+    if not fut.done():
+        fut.set_result(seqs)
+
+
+def _fail(fut: asyncio.Future, exc: Exception) -> None:
+    if not fut.done():
+        fut.set_exception(exc)

@@ -22,6 +22,7 @@ import asyncio
 import gc
 import signal
 import sys
+import time
 from collections.abc import Callable
 from pathlib import Path
 
@@ -44,7 +45,7 @@ async def control_loop(daemon: Daemon, stop: asyncio.Event, tick: float = TICK) 
         await asyncio.sleep(max(0.0, deadline - loop.time()))
         woke = loop.time()
         daemon.stats.lateness.append(max(0.0, woke - deadline))
-        daemon.cycle()
+        await daemon.cycle()
         while nxt <= woke:
             nxt += tick
 
@@ -52,7 +53,7 @@ async def control_loop(daemon: Daemon, stop: asyncio.Event, tick: float = TICK) 
 async def lease_loop(daemon: Daemon, stop: asyncio.Event) -> None:
     while not stop.is_set():
         await asyncio.sleep(LEASE_CHECK)
-        daemon.expire_leases()
+        await daemon.expire_leases()
 
 
 async def serve(daemon: Daemon, host: str, port: int, stop: asyncio.Event, tick: float = TICK,
@@ -68,31 +69,67 @@ async def serve(daemon: Daemon, host: str, port: int, stop: asyncio.Event, tick:
     gc.collect()
     gc.freeze()
     gc.set_threshold(50_000, 50, 1_000)
+    watch = _gc_watch(daemon)
+    gc.callbacks.append(watch)
     try:
         async with asyncio.TaskGroup() as tg:
             tg.create_task(control_loop(daemon, stop, tick))
             tg.create_task(lease_loop(daemon, stop))
             await stop.wait()
     finally:
+        gc.callbacks.remove(watch)
         await close_sockets(app)
         await runner.cleanup()
-        daemon.close()
+        await daemon.close()
+
+
+def _gc_watch(daemon: Daemon) -> Callable:
+    """Every collection's pause, into the statistics /v1/state reports."""
+    began = [0.0]
+
+    def watch(phase: str, info: dict) -> None:
+        if phase == "start":
+            began[0] = time.perf_counter()
+        else:
+            daemon.stats.gc_pauses.append(time.perf_counter() - began[0])
+    return watch
 
 
 def run(data: Path, world_doc: dict | None, host: str, port: int, lease: float, durable: bool,
-        out=sys.stdout) -> int:
-    daemon = Daemon.open(data, world_doc, lease=lease, durable=durable)
-
+        controller: Path | None = None, use_uvloop: bool = False, out=sys.stdout) -> int:
     async def main() -> None:
+        daemon = await Daemon.open(data, world_doc, lease=lease, durable=durable, controller=controller)
         stop = asyncio.Event()
         loop = asyncio.get_running_loop()
         for sig in (signal.SIGINT, signal.SIGTERM):
             loop.add_signal_handler(sig, stop.set)
 
         def ready(url: str) -> None:
-            print(f"tether: serving {url} (journal {daemon.journal.path}; Ctrl-C stops)", file=out, flush=True)
+            print(f"tether: serving {url} (journal {daemon.journal.path}; controller: {daemon.driver.describe()}; "
+                  "Ctrl-C stops)", file=out, flush=True)
         await serve(daemon, host, port, stop, ready=ready)
 
-    asyncio.run(main())
+    if use_uvloop:
+        import uvloop
+        uvloop.run(main())
+    else:
+        asyncio.run(main())
     print("tether: stopped", file=out, flush=True)
+    return 0
+
+
+def run_simulator(socket_path: Path, positions: dict, out=sys.stdout) -> int:
+    """`tether sim`: the simulator as its own process, until SIGTERM or Ctrl-C."""
+    from tether.runtime.drivers.remote import serve_simulator
+
+    async def main() -> None:
+        stop = asyncio.Event()
+        loop = asyncio.get_running_loop()
+        for sig in (signal.SIGINT, signal.SIGTERM):
+            loop.add_signal_handler(sig, stop.set)
+        await serve_simulator(socket_path, positions, stop, ready=lambda p: print(
+            f"tether sim: serving {len(positions)} modules on {p} (Ctrl-C stops)", file=out, flush=True))
+
+    asyncio.run(main())
+    print("tether sim: stopped", file=out, flush=True)
     return 0

@@ -3,9 +3,16 @@
 The daemon sends each module a whole multi-segment path in one transaction
 (the low-level controller buffers it, paper §7), asks where modules are, and
 learns which motions have finished. :class:`Controller` is that vocabulary;
-drivers implement it (tether.runtime.drivers.simulated: the kinematic
-simulator; a driver for real hardware, or for the simulator in a process of
-its own, goes beside it).
+the kinematic simulator implements it (tether.runtime.drivers.simulated).
+
+The daemon talks to a controller through :class:`Driver`, the one async
+seam: one round trip per control cycle (:meth:`Driver.sync`: the motions
+that ended, where every module is and what it is executing), whole paths
+to execute, a stop. Two drivers implement it: the simulator in the daemon's
+own process (tether.runtime.drivers.local) and the simulator as a process
+of its own, ``tether sim``, reached over a local socket
+(tether.runtime.drivers.remote), which keeps modules moving while the
+daemon restarts. A driver for real hardware goes beside them.
 
 Every motion ends exactly once: either it finishes (reported with its
 kinematic finish time, not the time somebody happened to poll) or it is
@@ -55,6 +62,50 @@ class Completion:
     at: Point
     t: float
     stopped: bool = False
+
+
+@dataclass(frozen=True, slots=True)
+class Running:
+    """A path a module is executing, since ``start`` (the daemon's clock)."""
+
+    path: tuple[Point, ...]
+    start: float
+
+
+@dataclass(frozen=True, slots=True)
+class Report:
+    """One look at the controller: at time ``t`` (the daemon's clock), where
+    every module is, the paths under way, and the motions that ended since
+    the last report, in the order they ended."""
+
+    t: float
+    positions: dict[str, Point]
+    running: dict[str, Running]
+    completed: tuple[Completion, ...]
+
+
+class Driver(Protocol):
+    """The daemon's async seam to a controller, local or remote."""
+
+    async def sync(self) -> Report:
+        """Positions, paths under way, and the motions that ended since the last sync."""
+        ...
+
+    async def execute(self, module_id: str, path_points: Sequence[Sequence[float]], profile: Profile,
+                      start: float) -> None:
+        """Start a buffered path, time-stamped ``start`` (a moment ago at most)."""
+        ...
+
+    async def stop(self, module_id: str | None = None) -> None:
+        """Stop one module (or all) at once."""
+        ...
+
+    async def inject(self, module_id: str, kind: str, rate: Sequence[float] = (0.0, 0.0)) -> None:
+        """A simulated fault (drift, stall); real hardware refuses."""
+        ...
+
+    async def close(self) -> None:
+        ...
 
 
 class Controller(Protocol):

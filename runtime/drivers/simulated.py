@@ -10,6 +10,13 @@ kinematic finish time, not the time somebody happened to poll) or it is
 stopped (reported with the stop time and ``stopped=True``). A module whose
 motion has finished is at rest and may be sent a new path before the
 completion has been polled; the completion is not lost.
+
+Faults can be injected (:meth:`SimulatedController.inject`), so that the
+daemon's safety monitor can be shown to stop the cell: a module that
+*drifts* (its reported position slides off its path, or off its place at
+rest, at a constant rate, as a slipping motor would) and a module that
+*stalls* (it stops where it is and never finishes its path). A stop (the
+monitor's reaction) ends both: the module stays where it came to rest.
 """
 
 from __future__ import annotations
@@ -53,6 +60,8 @@ class SimulatedController:
         }
         self._motions: dict[str, Motion] = {}
         self._ended: list[Completion] = []
+        self._drift: dict[str, tuple[float, float, float, float, float]] = {}   # module -> (since, vx, vy, ox, oy)
+        self._stalled: dict[str, Point] = {}                                   # module -> where it froze
 
     # -- bookkeeping -------------------------------------------------------------
 
@@ -63,15 +72,24 @@ class SimulatedController:
     def _settle(self) -> float:
         """Retire motions that have finished by now; returns now."""
         now = self._clock.now()
-        finished = [m for m, motion in self._motions.items() if motion.done(now)]
+        finished = [m for m, motion in self._motions.items() if motion.done(now) and m not in self._stalled]
         for module_id in sorted(finished, key=lambda m: (self._motions[m].finish_time, m)):
             self._end(module_id, self._motions[module_id].finish_time, stopped=False)
         return now
 
     def _end(self, module_id: str, t: float, stopped: bool) -> None:
-        at = self._motions.pop(module_id).position(t)
+        motion = self._motions.pop(module_id)
+        at = self._stalled.pop(module_id, None) or motion.position(t)
         self._rest[module_id] = at
-        self._ended.append(Completion(module_id, at, t, stopped))
+        self._ended.append(Completion(module_id, self._offset(module_id, at, t), t, stopped))
+
+    def _offset(self, module_id: str, at: Point, t: float) -> Point:
+        """A drifting module's reported position: where it should be, plus its drift so far."""
+        d = self._drift.get(module_id)
+        if d is None:
+            return at
+        since, vx, vy, ox, oy = d
+        return (at[0] + ox + vx * (t - since), at[1] + oy + vy * (t - since))
 
     # -- Controller --------------------------------------------------------------
 
@@ -114,7 +132,11 @@ class SimulatedController:
 
     def _position(self, module_id: str, now: float) -> Point:
         motion = self._motions.get(module_id)
-        return self._rest[module_id] if motion is None else motion.position(now)
+        if module_id in self._stalled:
+            at = self._stalled[module_id]
+        else:
+            at = self._rest[module_id] if motion is None else motion.position(now)
+        return self._offset(module_id, at, now)
 
     def moving(self, module_id: str) -> bool:
         self._known(module_id)
@@ -138,14 +160,57 @@ class SimulatedController:
         for m in targets:
             if m in self._motions:
                 self._end(m, now, stopped=True)
+        for m in (sorted(self._drift) if module_id is None else [module_id]):
+            if m in self._drift:   # a stopped motor slides no further: the offset stays as it is
+                since, vx, vy, ox, oy = self._drift[m]
+                self._drift[m] = (now, 0.0, 0.0, ox + vx * (now - since), oy + vy * (now - since))
+
+    # -- faults ----------------------------------------------------------------------
+
+    FAULTS = ("drift", "stall")
+
+    def inject(self, module_id: str, kind: str, rate: Sequence[float] = (0.0, 0.0)) -> None:
+        """Inject a fault now: ``drift`` (the module's position slides at
+        ``rate`` mm/s, off its path or its place) or ``stall`` (the module
+        freezes where it is and its motion never finishes)."""
+        self._known(module_id)
+        now = self._settle()
+        if kind == "drift":
+            vx, vy = _point(rate, "drift rate")
+            old = self._drift.get(module_id)
+            ox, oy = (0.0, 0.0) if old is None else (old[3] + old[1] * (now - old[0]), old[4] + old[2] * (now - old[0]))
+            self._drift[module_id] = (now, vx, vy, ox, oy)
+        elif kind == "stall":
+            motion = self._motions.get(module_id)
+            if motion is None:
+                raise ControllerError(f"module {module_id!r} is at rest: only a moving module can stall")
+            self._stalled[module_id] = motion.position(now)
+        else:
+            raise ControllerError(f"unknown fault {kind!r} (expected one of {', '.join(self.FAULTS)})")
 
     # -- beyond the Protocol: what the display and the daemon may inspect --------
+
+    def snapshot(self) -> tuple[float, list[Completion], dict[str, Point], dict[str, Motion]]:
+        """One look at one instant: now, the motions that ended since the
+        last poll (handed over once), every position, the motions under way.
+        Every motion that ended by ``now`` is among the completions."""
+        now = self._settle()
+        ended, self._ended = self._ended, []
+        return now, ended, {m: self._position(m, now) for m in self._rest}, dict(self._motions)
+
+    def running(self) -> dict[str, Motion]:
+        """The motions under way (a stalled one included: it never ended)."""
+        self._settle()
+        return dict(self._motions)
 
     def motion(self, module_id: str) -> Motion | None:
         """The path a module is executing, or None when it is at rest."""
         self._known(module_id)
         self._settle()
         return self._motions.get(module_id)
+
+    def now(self) -> float:
+        return self._clock.now()
 
     def module_ids(self) -> tuple[str, ...]:
         return tuple(self._rest)

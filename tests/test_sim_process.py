@@ -280,3 +280,28 @@ def test_a_halt_ends_a_trace_and_must_place_every_module():
     assert "missing m3" in str(validate(world, [(1, partial)]))
     after = {"t": 2.0, "action": "Leave", "process": "p1"}
     assert "event after the Halt" in str(validate(world, [(1, halt), (2, after)]))
+
+
+def test_a_new_journal_takes_its_places_from_the_simulator(tmp_path):
+    """The daemon's world is where the simulator's modules are; given again
+    on a restart, the same scenario is still the journal's world."""
+    sim = Simulator(tmp_path / "sim.sock")
+    scenario = tmp_path / "cell.json"
+    scenario.write_text(json.dumps(demo_world()))
+    first = Daemon(tmp_path / "one", "--controller", str(sim.socket), "--scenario", str(scenario))
+    try:
+        with Client(first.url) as c:
+            assert c.wait(c.move("m1", (500, 300)).id).status == "done"
+        first.stop()
+        second = Daemon(tmp_path / "two", "--controller", str(sim.socket), "--scenario", str(scenario))
+        assert dict((m.id, m.at) for m in state(second.url).modules)["m1"] == (500.0, 300.0)
+        second.stop()
+        second.start()                                 # the same scenario again: the same world
+        assert state(second.url).incident is None
+        second.stop()
+        second.trace_validates()
+    finally:
+        for d in (first, locals().get("second")):
+            if d is not None and d.proc.poll() is None:
+                d.stop()
+        sim.stop()

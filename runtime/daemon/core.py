@@ -198,7 +198,7 @@ class Daemon:
             journal.set_meta(origin=repr(time.time()))
         else:
             doc = json.loads(recorded)
-            if world_doc is not None and {k: v for k, v in world_doc.items() if k != "requests"} != doc:
+            if world_doc is not None and not _same_world(world_doc, doc, placed=controller is not None):
                 raise JournalError(f"{journal.path} records another world; start with an empty --data "
                                    "directory, or without --scenario to resume it")
         origin = float(journal.meta("origin"))
@@ -617,6 +617,17 @@ async def _adopt_positions(doc: dict, remote: RemoteDriver) -> dict:
     modules = [{**{k: v for k, v in m.items() if k != "path"}, "at": list(report.positions[m["id"]])}
                for m in doc["modules"]]
     return {**doc, "modules": modules}
+
+
+def _same_world(given: dict, recorded: dict, placed: bool) -> bool:
+    """Whether a scenario given again is the journal's world; ``placed``:
+    the journal took its modules' places from the controller."""
+    def essence(doc: dict) -> dict:
+        doc = {k: v for k, v in doc.items() if k != "requests"}
+        if placed:
+            doc["modules"] = [{k: v for k, v in m.items() if k not in ("at", "path")} for m in doc["modules"]]
+        return doc
+    return essence(given) == essence(recorded)
 
 
 def _show(p) -> str:

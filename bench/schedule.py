@@ -61,7 +61,7 @@ def workload(n: int, seed: int, per_module: int = 2) -> dict:
 
 def timed_decisions(doc: dict) -> tuple[list[float], list[float], object]:
     """Every decision the policy asks for, and the fresh searches among them
-    (the rest are answered by the memo of time-independent refusals)."""
+    (the rest are answered by the memo of time-independent answers, search.Answers)."""
     samples: list[float] = []
     fresh: list[float] = []
     real, real_find = policy.find_commitment, search._find

@@ -238,14 +238,32 @@ def path_clear(workspace: Workspace, module: Module, obstacles: Iterable[Obstacl
     a test checks the two agree). O(n) in the obstacles, and it stops at the
     first one hit: the question a move's start asks at every control cycle,
     of a world that changes as modules move."""
+    return first_hit(workspace, module, obstacles, points, memo) is None
+
+
+def first_hit(workspace: Workspace, module: Module, obstacles: Sequence[Obstacle], points: Sequence[Point],
+              memo: dict | None = None) -> int | None:
+    """Why :func:`path_clear` says no: the index of the first obstacle hit
+    (-1: a point of the path is out of reach), or None when the path is clear."""
     frame, hw, hh, xmin, xmax, ymin, ymax = _setting(workspace, module)
     tx, ty = module.tool
     cs = [frame.to_virtual((p[0] - tx, p[1] - ty)) for p in points]
     if not all(_inside(c, xmin, xmax, ymin, ymax) for c in cs):
-        return False
+        return -1
     segments = _segments(cs)
-    return not any(_hit(segments, _part(frame, workspace, ob, hw, hh, ymax, memo)[2][1])
-                   for ob in obstacles if ob.module.id != module.id)
+    for k, ob in enumerate(obstacles):
+        if ob.module.id != module.id and _hit(segments, _part(frame, workspace, ob, hw, hh, ymax, memo)[2][1]):
+            return k
+    return None
+
+
+def reach(v: View, ob: Obstacle, memo: dict | None = None) -> tuple[float, float]:
+    """The stretch of ``v``'s virtual x-axis that the obstacle's part of the
+    view covers (the closure of its pieces); elsewhere the obstacle is the
+    ceiling, so it can take part in no answer about another stretch.
+    ``memo``: view()'s, for the same planning module."""
+    runs = _part(v.frame, v.workspace, ob, v.hw, v.hh, v.ymax, memo)[2][1]
+    return min(run[0][0] for run in runs), max(run[-1][1] for run in runs)
 
 
 def _inside(c: Point, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:

@@ -54,6 +54,7 @@ class Settings:
     patience: int = PATIENCE          # passes before the oldest request is served next
     weight: float = CONTENTION_WEIGHT  # s of move time one clashing rival request is worth
     tick: float = 0.05                # s between cycles while a committed move waits for moving modules
+    memo: bool = True                 # answers kept across cycles (False: all searched afresh, same decisions)
     choose: Callable | None = None    # experiments only: the choice across modules (policy.advance)
 
 
@@ -123,7 +124,8 @@ class Engine:
     def cycle(self, now: float) -> Output:
         """One control cycle at time ``now``: verdicts, starts, commits (§3.3)."""
         s = self.settings
-        return self._take(advance(self.state, self.geometry, now, memo=self.memo, choose=s.choose,
+        memo = self.memo if s.memo else None
+        return self._take(advance(self.state, self.geometry, now, memo=memo, choose=s.choose,
                                   window=s.window, patience=s.patience, weight=s.weight))
 
     # --- decisions made elsewhere ------------------------------------------------------

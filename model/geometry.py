@@ -11,14 +11,15 @@ them with a grid geometry that mirrors the TLA+ specification.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Protocol
 
 from tether.model.contour import merge
-from tether.model.cspace import Obstacle, Placement, Sweep, View, path_clear, view
+from tether.model.cspace import Obstacle, Placement, Stand, Sweep, View, first_hit, reach, view
 from tether.model.kinematics import Profile
-from tether.model.planner import Plan, plan
+from tether.model.planner import Plan, PlanStatus, plan
 from tether.model.tolerance import LENGTH
 from tether.model.world import Module, Point, Rect, Workspace
 
@@ -98,12 +99,53 @@ class ContourGeometry:
             parts.clear()
         return parts
 
+    # --- what an answer depends on (docs/design.md §5; Scope) ------------------------
+
+    def scoped(self, scope: Scope) -> Geometry:
+        """This geometry, noting in ``scope`` what each answer depends on."""
+        return _Scoped(self, scope)
+
+    def depends(self, scope: Scope, module: str, at: Point) -> bool:
+        """Whether the module standing at ``at`` could take part in an answer
+        noted in ``scope``: its notch meets a stretch noted for another
+        planning module."""
+        ob = Obstacle(self.modules[module], Stand(at))
+        for planner, stretches in scope.stretches.items():
+            if planner == module:
+                continue
+            lo, hi = reach(self._view(planner, {}), ob, self._parts_of(planner))
+            if any(lo <= b and hi >= a for a, b in stretches):
+                return True
+        return False
+
+    def _stretch(self, module: str, points: Sequence[Point]) -> tuple[float, float]:
+        """The stretch of the module's virtual x-axis its centre covers at these points."""
+        v = self._view(module, {})
+        xs = [v.centre(p)[0] for p in points]
+        return min(xs), max(xs)
+
     def inside(self, module: str, at: Point) -> bool:
         return self.modules[module].fits(self.workspace, at)
 
     def plan(self, module: str, start: Point, goal: Point, placements: Placements,
              straight_line: bool = False) -> Plan:
-        return plan(self._view(module, placements), start, goal, self.profile, straight_line=straight_line)
+        return self._plan(module, start, goal, placements, straight_line)[0]
+
+    def _plan(self, module: str, start: Point, goal: Point, placements: Placements,
+              straight_line: bool) -> tuple[Plan, list[tuple[float, float]]]:
+        """plan(), with the stretches of the axis the answer looked at
+        (planner.py looks at the goal, then the start, then between)."""
+        found = plan(self._view(module, placements), start, goal, self.profile, straight_line=straight_line)
+        st = found.status
+        if st is PlanStatus.OUTSIDE:
+            looked = []
+        elif st is PlanStatus.OCCUPIED:
+            looked = [self._stretch(module, [goal])]
+        elif st is PlanStatus.START_BLOCKED:
+            looked = [self._stretch(module, [goal]), self._stretch(module, [start])]
+        else:
+            looked = [self._stretch(module, [start, goal])]
+        return found, looked
 
     def path_free(self, module: str, path: Sequence[Point], placements: Placements) -> bool:
         # A view of this world already built answers at once; otherwise the
@@ -113,8 +155,17 @@ class ContourGeometry:
         if found is not None:
             return found.path_free(path)
         mods = self.modules
-        return path_clear(self.workspace, mods[module], [Obstacle(mods[mid], pl) for mid, pl in placements.items()],
-                          path, self._parts_of(module))
+        return first_hit(self.workspace, mods[module], [Obstacle(mods[mid], pl) for mid, pl in placements.items()],
+                         path, self._parts_of(module)) is None
+
+    def blocker(self, module: str, path: Sequence[Point], placements: Placements) -> str | None:
+        """One placed module the module moving along ``path`` would hit (the
+        first in ``placements``' order), or None: the path is free, or one of
+        its points is out of reach. Cheaper than :meth:`hits`: no view is built."""
+        mods = self.modules
+        obstacles = [Obstacle(mods[mid], pl) for mid, pl in placements.items()]
+        k = first_hit(self.workspace, mods[module], obstacles, path, self._parts_of(module))
+        return obstacles[k].module.id if k is not None and k >= 0 else None
 
     def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
         return self._view(module, placements).hits(path)
@@ -132,27 +183,82 @@ class ContourGeometry:
         return found
 
     def displacement(self, module: str, at: Point, placements: Placements,
-                     clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:
+                     clear: Sequence[tuple[str, Sweep]], fixed: Placements,
+                     stretches: list[tuple[float, float]] | None = None) -> Point | None:
+        """``stretches`` (optional, for :class:`Scope`): where the answer
+        looked, appended (see :meth:`_looked`)."""
         # Reachable around the fixed modules: exactly when plan() would find a
         # path there (§5: the place is free, and the contour does not drop
         # below the lowest centre between here and there), asked of one
         # running minimum instead of one plan per candidate place.
         v = self._view(module, fixed)
         s = v.centre(at)
+        if stretches is not None:
+            stretches.append((s[0], s[0]))
         if not v.reachable(s) or s[1] > v.contour.value_at(s[0]) + LENGTH:
             return None
         low = v.contour.minimum_from(s[0])
         floor = v.ymin - LENGTH
         for world in (placements, fixed):
-            for place in self._places(module, at, world, clear):
+            for cost, place in self._costed_places(module, at, world, clear):
                 m = low(v.centre(place)[0])
                 if m >= floor or (m >= floor - 2 * LENGTH and self.plan(module, at, place, fixed).found):
+                    if stretches is not None:
+                        stretches.extend(self._looked(module, v, s[0], clear, cost))
                     return place
+            if stretches is not None:
+                stretches.extend(self._looked(module, v, s[0], clear, math.inf))
         return None
+
+    def _looked(self, module: str, v: View, x: float, clear: Sequence[tuple[str, Sweep]],
+                cost: float) -> list[tuple[float, float]]:
+        """Where one pass of :meth:`displacement` over a world's candidate
+        places looked, from the module's centre at ``x`` (virtual), when the
+        place it took cost ``cost`` (inf: it took none).
+
+        A candidate costs at least its distance at top speed, so none
+        farther than ``vmax * cost`` came first. No candidate past the
+        first place on either side where the fixed contour ``v`` drops more
+        than 2 LENGTH under the lowest centre was eligible, whatever stands
+        there. Inside, the candidates are the breakpoints of the world's
+        contour merged with the swept paths to clear, and the merged
+        contour's values are the world's notch values (a world of standing
+        modules: no arithmetic) or the swept paths' pieces cut at the
+        world's breakpoints, which for a sloped piece is arithmetic on where
+        it was cut: so the stretch grows to cover every sloped piece it meets."""
+        c = v.contour
+        dip = v.ymin - 3 * LENGTH
+        far = self.profile.max_velocity * cost * (1 + 1e-9) + 1.0 if cost < math.inf else math.inf
+        lo, hi = max(c.lo, x - far), min(c.hi, x + far)
+        xs, pv, yl = c.xs, c.pv, c.yl
+        for j in range(len(xs)):                  # the first dip to the right of x
+            if xs[j] >= x and (pv[j] < dip or (j < len(yl) and yl[j] < dip)):
+                hi = min(hi, xs[j])
+                break
+        for j in range(len(xs) - 1, -1, -1):      # ... and to the left
+            if xs[j] <= x and (pv[j] < dip or (j > 0 and yl[j - 1] < dip)):
+                lo = max(lo, xs[j])
+                break
+        lo, hi = min(lo, x), max(hi, x)
+        if clear:
+            sw = self._view(module, {}, clear).contour
+            sloped = [(sw.xs[i], sw.xs[i + 1]) for i in range(len(sw)) if sw.yl[i] != sw.yr[i]]
+            grown = True
+            while grown:
+                grown = False
+                for a, b in sloped:
+                    if a <= hi and b >= lo and (a < lo or b > hi):
+                        lo, hi, grown = min(lo, a), max(hi, b), True
+        return [(lo, hi)]
 
     def _places(self, module: str, at: Point, placements: Placements,
                 clear: Sequence[tuple[str, Sweep]]) -> list[Point]:
-        """Candidate resting places that clear ``placements`` and ``clear``, nearest first.
+        """Candidate resting places that clear ``placements`` and ``clear``, nearest first."""
+        return [p for _, p in self._costed_places(module, at, placements, clear)]
+
+    def _costed_places(self, module: str, at: Point, placements: Placements,
+                       clear: Sequence[tuple[str, Sweep]]) -> list[tuple[float, Point]]:
+        """:meth:`_places`, each with its cost (s: retracting, then across).
 
         Candidates lie beside the contour's breakpoints, where an obstacle's
         notch begins or ends: LENGTH outside the breakpoint, since notches
@@ -182,7 +288,75 @@ class ContourGeometry:
             place = v.via(at if own else bx, at if stays else h)
             candidates.append((cost, k, place))
         candidates.sort()
-        return [p for _, _, p in candidates]
+        return [(cost, p) for cost, _, p in candidates]
+
+
+_MARGIN = 1e-3   # mm each noted stretch is widened by: a superset is always safe
+
+
+@dataclass(slots=True)
+class Scope:
+    """What the answers to a run of questions (one search) depend on.
+
+    In a world of standing modules (the STATIC perspective, and the worlds
+    the displacement search derives from it) a planning module's contour
+    is flat: its values are notch values and its breakpoints notch ends,
+    with no arithmetic between obstacles. So every answer about a stretch
+    of the planning module's virtual x-axis (a plan between two points, a
+    path's hits, whether it is free) is a function of the obstacles whose
+    notches meet that stretch, to the last bit: an obstacle anywhere else
+    changes nothing in it (a displacement's stretch is found by
+    :meth:`ContourGeometry._looked`). The modules whose own records the
+    questions read are the planning modules. ``whole``: some answer
+    depends on the whole world (a question about a world where some module
+    sweeps a path)."""
+
+    stretches: dict[str, list[tuple[float, float]]] = field(default_factory=dict)  # planning module -> stretches
+    modules: set[str] = field(default_factory=set)        # the planning modules
+    whole: bool = False
+
+    def note(self, planner: str, placements: Placements, stretches: Sequence[tuple[float, float]]) -> None:
+        self.modules.add(planner)
+        if not self.whole and any(type(pl) is not Stand for pl in placements.values()):
+            self.whole = True
+        mine = self.stretches.setdefault(planner, [])
+        mine.extend((a - _MARGIN, b + _MARGIN) for a, b in stretches)
+
+
+class _Scoped:
+    """A ContourGeometry that notes in a :class:`Scope` what each answer depends on."""
+
+    __slots__ = ("geo", "scope")
+
+    def __init__(self, geo: ContourGeometry, scope: Scope) -> None:
+        self.geo, self.scope = geo, scope
+
+    def inside(self, module: str, at: Point) -> bool:
+        return self.geo.inside(module, at)
+
+    def clash(self, module: str, at: Point, other: str, other_at: Point) -> bool:
+        return self.geo.clash(module, at, other, other_at)
+
+    def plan(self, module: str, start: Point, goal: Point, placements: Placements,
+             straight_line: bool = False) -> Plan:
+        found, looked = self.geo._plan(module, start, goal, placements, straight_line)
+        self.scope.note(module, placements, looked)
+        return found
+
+    def path_free(self, module: str, path: Sequence[Point], placements: Placements) -> bool:
+        self.scope.note(module, placements, [self.geo._stretch(module, path)])
+        return self.geo.path_free(module, path, placements)
+
+    def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
+        self.scope.note(module, placements, [self.geo._stretch(module, path)])
+        return self.geo.hits(module, path, placements)
+
+    def displacement(self, module: str, at: Point, placements: Placements,
+                     clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:
+        looked: list[tuple[float, float]] = []
+        found = self.geo.displacement(module, at, placements, clear, fixed, looked)
+        self.scope.note(module, {**placements, **fixed}, looked)
+        return found
 
 
 def _key(module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> tuple:

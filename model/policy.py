@@ -29,13 +29,13 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
-from tether.model.search import Blocked, find_commitment
+from tether.model.search import Blocked, find_commitment, forget
 from tether.model.errors import InternalError
 from tether.model.events import Event
 from tether.model.kinematics import path_time
 from tether.model.geometry import Geometry
 from tether.model.scheduler import (Commitment, RequestRecord, Execute, Perspective, State, Status, Step, commit_move,
-                                    note_waiting, passed_over, placements, reject_request, start_move)
+                                    note_waiting, passed_over, placement, placements, reject_request, start_move)
 
 PATIENCE = 10             # how often a module's oldest committable request may be passed over
 WINDOW = 32               # per module and cycle, how many requests that can start now are compared
@@ -128,10 +128,12 @@ class Clashes:
 
 
 def retired(memo: dict, ids) -> None:
-    """Tell the policy's part of a caller's memo that requests left the state."""
+    """Tell the caller's memo that requests left the state."""
+    ids = list(ids)
     clashes = memo.get(_CLASHES)
     if clashes is not None:
         clashes.forget(ids)
+    forget(memo, ids)
 
 
 _CLASHES = "policy clashes"   # the policy's part of the caller's memo
@@ -144,10 +146,38 @@ def cost(state: State, commitment: Commitment, clashes: int, weight: float = CON
     return path_time(state.profile, commitment.chain[-1][1]) - weight * clashes
 
 
-def startable(state: State, geo: Geometry, vid: str, now: float) -> bool:
+def startable(state: State, geo: Geometry, vid: str, now: float, sweeps: dict | None = None,
+              memo: dict | None = None) -> bool:
+    """The committed move is free in its IN_PROGRESS perspective (§3.3.2).
+
+    ``sweeps``: scheduler.placements', for this ``now``. ``memo`` (the
+    caller's, kept across cycles): per waiting move, the module that stood
+    in its way when last asked. A move waits cycle after cycle, most often
+    for the same module; while that module alone still stands in the way,
+    the move is not free in the whole world either (a path free of every
+    placed module is free of each), and the rest of the world need not be
+    built (geometry's ``blocker``, where it has one)."""
     mv = state.moves[vid]
-    return geo.path_free(mv.module, mv.path,
-                         placements(state, Perspective.IN_PROGRESS, now, considered=mv, exclude=mv.module))
+    witnesses = memo.setdefault(_WITNESSES, {}) if memo is not None and hasattr(geo, "blocker") else None
+    if witnesses is not None:
+        w = witnesses.get(vid)
+        if w is not None and not geo.path_free(mv.module, mv.path, {
+                w: placement(state, w, Perspective.IN_PROGRESS, now, considered=mv, sweeps=sweeps)}):
+            return False
+    world = placements(state, Perspective.IN_PROGRESS, now, considered=mv, exclude=mv.module, sweeps=sweeps)
+    free = geo.path_free(mv.module, mv.path, world)
+    if witnesses is not None:
+        if len(witnesses) >= 4096:
+            witnesses.clear()
+        w = None if free else geo.blocker(mv.module, mv.path, world)
+        if w is None:
+            witnesses.pop(vid, None)
+        else:
+            witnesses[vid] = w
+    return free
+
+
+_WITNESSES = "policy start witnesses"   # the policy's part of the caller's memo: move -> module in its way
 
 
 def judge(state: State, geo: Geometry, rid: str, now: float) -> Action:
@@ -190,7 +220,9 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
     """Take enabled actions by the policy until none is left (one control cycle).
 
     ``memo``: the caller's dict, kept across cycles, for find_commitment's
-    time-independent refusals. ``choose`` (for experiments): given each
+    time-independent answers (search.Answers), the modules in the way of
+    waiting moves (startable) and the clash index; None: every question
+    asked afresh (the same decisions, slower). ``choose`` (for experiments): given each
     module's choice, in the policy's order, the index of the one to commit;
     by default the first that starts now, else the first. ``window``: how
     many requests that can start now are compared per module (1: the oldest
@@ -199,6 +231,7 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
     events: list[Event] = []
     commands: list[Execute] = []
     clashes = memo.setdefault(_CLASHES, Clashes()) if memo is not None else Clashes()
+    sweeps: dict = {}   # the rest of every move in progress at now, asked once per cycle
 
     def take(step: Step) -> State:
         if not step.enabled:   # the policy chose only enabled actions: a bug if not
@@ -213,7 +246,7 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
             continue
         ahead = sorted((mv for mv in state.moves.values() if mv.started is None),
                        key=lambda mv: (-mv.precedence, mv.rank))
-        first = next((mv.id for mv in ahead if startable(state, geo, mv.id, now)), None)
+        first = next((mv.id for mv in ahead if startable(state, geo, mv.id, now, sweeps, memo)), None)
         if first is not None:
             state = take(start_move(state, first, True, now))
             continue

@@ -215,24 +215,35 @@ def initial_state(scenario: Scenario) -> State:
 # --- perspectives (§3.2) -----------------------------------------------------
 
 def placements(state: State, perspective: Perspective, now: float, considered: Move | None = None,
-               exclude: str | None = None) -> dict[str, Placement]:
-    """Where every module (but ``exclude``) is taken to be in a perspective."""
-    out: dict[str, Placement] = {}
-    for mid, u in state.modules.items():
-        if mid == exclude:
-            continue
-        mv = state.moves[u.move] if u.move is not None else None
-        if mv is None:
-            out[mid] = Stand(u.at)
-        elif perspective is Perspective.STATIC:
-            out[mid] = Stand(mv.path[-1])
-        elif mv.started is not None:
-            out[mid] = Sweep(remaining_path(state.profile, mv.path, now - mv.started))
-        elif perspective is Perspective.COMMITTED or (considered is not None and mv.ahead_of(considered)):
-            out[mid] = Sweep(mv.path)
-        else:
-            out[mid] = Stand(u.at)
-    return out
+               exclude: str | None = None, sweeps: dict[str, Sweep] | None = None) -> dict[str, Placement]:
+    """Where every module (but ``exclude``) is taken to be in a perspective.
+
+    ``sweeps`` (optional, the caller's, for this ``now`` only): the rest of
+    each move in progress, by move id, computed once for many questions
+    (a move in progress keeps its path and start)."""
+    return {mid: placement(state, mid, perspective, now, considered, sweeps)
+            for mid in state.modules if mid != exclude}
+
+
+def placement(state: State, module: str, perspective: Perspective, now: float, considered: Move | None = None,
+              sweeps: dict[str, Sweep] | None = None) -> Placement:
+    """Where one module is taken to be in a perspective (see :func:`placements`)."""
+    u = state.modules[module]
+    if u.move is None:
+        return Stand(u.at)
+    mv = state.moves[u.move]
+    if perspective is Perspective.STATIC:
+        return Stand(mv.path[-1])
+    if mv.started is not None:
+        sw = sweeps.get(mv.id) if sweeps is not None else None
+        if sw is None:
+            sw = Sweep(remaining_path(state.profile, mv.path, now - mv.started))
+            if sweeps is not None:
+                sweeps[mv.id] = sw
+        return sw
+    if perspective is Perspective.COMMITTED or (considered is not None and mv.ahead_of(considered)):
+        return Sweep(mv.path)
+    return Stand(u.at)
 
 
 # --- legality (§3.2: illegal requests are discarded, never queued) ------------

@@ -31,7 +31,7 @@ from dataclasses import dataclass, replace
 from tether.model.attributes import Attribute
 from tether.model.cspace import Placement, Stand, Sweep
 from tether.model.planner import PlanStatus
-from tether.model.geometry import Geometry
+from tether.model.geometry import ContourGeometry, Geometry, Scope
 from tether.model.scheduler import Commitment, RequestRecord, Perspective, State, earlier_ownership, placements
 from tether.model.world import Point
 
@@ -49,32 +49,116 @@ def find_commitment(state: State, geo: Geometry, rid: str, now: float,
                     memo: dict | None = None) -> Commitment | Blocked:
     """What §3.3.1 commits for request rid now, or why nothing.
 
-    ``memo`` (optional, the caller's) remembers refusals found without step
-    1: those depend only on where modules rest or are headed, who owns them
-    and which have planned moves, never on time, so the same question in
-    the same such world gets the same answer without a new search.
+    ``memo`` (optional, the caller's, kept across control cycles) remembers
+    the answers found in the STATIC world alone, without step 1 (refusals,
+    and what the displacement search commits; :class:`Answers`): the same
+    question in a world that differs in nothing the answer depends on gets
+    the same answer without a new search.
     """
-    key = refusals = None
-    if memo is not None:
-        refusals = memo.setdefault(_REFUSALS, {})
-        key = (rid, _fingerprint(state))
-        hit = refusals.get(key)
-        if hit is not None:
-            return hit
-    result = _find(state, geo, rid, now)
-    if refusals is not None and isinstance(result, Blocked) and result.static:
-        if len(refusals) > 4096:
-            refusals.clear()
-        refusals[key] = result
+    if memo is None:
+        return _find(state, geo, rid, now)
+    book = memo.get(_ANSWERS)
+    if book is None:
+        book = memo[_ANSWERS] = Answers()
+    e = state.requests[rid]
+    hit = book.get(state, geo, e)
+    if hit is not None:
+        return hit
+    scope = Scope() if isinstance(geo, ContourGeometry) else None
+    result = _find(state, geo.scoped(scope) if scope is not None else geo, rid, now)
+    if result.step == 3 if isinstance(result, Commitment) else result.static:
+        book.put(state, e, result, None if scope is None or scope.whole else scope)
     return result
 
 
-_REFUSALS = "find_commitment refusals"   # their part of the caller's memo
+def forget(memo: dict, ids) -> None:
+    """Requests that left the state: their answers go (the caller's memo)."""
+    book = memo.get(_ANSWERS)
+    if book is not None:
+        for rid in ids:
+            book.entries.pop(rid, None)
 
 
-def _fingerprint(state: State) -> tuple:
-    return tuple((mid, u.at, u.owner, state.moves[u.move].path[-1] if u.move else None)
-                 for mid, u in state.modules.items())
+_ANSWERS = "find_commitment answers"   # their part of the caller's memo
+
+
+@dataclass(slots=True)
+class _Answer:
+    seq: int                       # the request's (an id may be given again once its request has gone)
+    result: Commitment | Blocked
+    places: tuple                  # Answers.world() when it was found (or last confirmed)
+    scope: Scope | None            # what it depends on; None: every module
+
+
+class Answers:
+    """find_commitment's answers found in the STATIC world alone, kept
+    across control cycles: the last one of every open request that has one.
+
+    Such an answer (a refusal found without step 1, or a displacement
+    cascade, §3.3.1 step 3) depends on no time: only on where the
+    modules rest or are headed, which have planned moves and who owns them
+    (:meth:`world`, one entry per module), through what the search asked
+    of geometry. With the contour geometry the search notes, in a
+    :class:`~tether.model.geometry.Scope`, the stretches of each planning
+    module's axis its answers depend on: a module that changed since (a
+    move committed or finished, an owner gained or lost) matters only if
+    it is one of the planning modules, or if, where it was or where it is
+    now, its notch meets one of those stretches. Otherwise every answer of
+    the search, and so its result, is the same to the last bit, and it is
+    confirmed for the new world without a search. With another geometry
+    (the grid of the conformance tests) any change of any module sends the
+    request to a new search.
+
+    The world is computed once per state (by the identity of its module
+    and move maps, which every action that changes either replaces), not
+    once per question; entries go when their requests retire (:func:`forget`)."""
+
+    def __init__(self) -> None:
+        self.entries: dict[str, _Answer] = {}
+        self.ids: tuple[str, ...] = ()
+        self.places: tuple = ()
+        self._seen: tuple = (None, None)   # the module and move maps self.places was computed for
+
+    def world(self, state: State) -> tuple:
+        """Per module (in state order): where it rests, its owner, and where
+        its planned move ends (None: it has none). The same tuple object
+        while nothing in it changes."""
+        if self._seen[0] is state.modules and self._seen[1] is state.moves:
+            return self.places
+        moves = state.moves
+        places = tuple((u.at, u.owner, moves[u.move].path[-1] if u.move is not None else None)
+                       for u in state.modules.values())
+        if places != self.places:
+            self.places, self.ids = places, tuple(state.modules)
+        self._seen = (state.modules, state.moves)
+        return self.places
+
+    def get(self, state: State, geo: Geometry, e: RequestRecord) -> Commitment | Blocked | None:
+        entry = self.entries.get(e.id)
+        if entry is None or entry.seq != e.seq:
+            return None
+        places = self.world(state)
+        if entry.places is places:
+            return entry.result
+        scope = entry.scope
+        if scope is None or len(entry.places) != len(places):
+            return None
+        for mid, was, now in zip(self.ids, entry.places, places):
+            if was is now or was == now:
+                continue
+            if mid in scope.modules or geo.depends(scope, mid, _rest(was)) or geo.depends(scope, mid, _rest(now)):
+                return None
+        entry.places = places
+        return entry.result
+
+    def put(self, state: State, e: RequestRecord, result: Commitment | Blocked, scope: Scope | None) -> None:
+        self.entries[e.id] = _Answer(e.seq, result, self.world(state), scope)
+
+
+def _rest(place: tuple) -> Point:
+    """Where a module stands in the STATIC perspective, from its world() entry."""
+    at, _, end = place
+    return at if end is None else end
 
 
 def _find(state: State, geo: Geometry, rid: str, now: float) -> Commitment | Blocked:

@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 PYTEST := $(PY) -m pytest
 
-.PHONY: run demo test spec conformance proofs bench soak crash setup clean
+.PHONY: run demo test spec mutants conformance proofs bench soak crash setup clean
 
 setup: $(STAMP)
 
@@ -31,6 +31,10 @@ test: $(STAMP)
 ## spec: TLC on every configuration in spec/models.json; fails on any difference from the record
 spec: $(STAMP)
 	$(PY) -m tether.verify.tlc spec/models.json
+
+## mutants: each guard of the spec's Next removed or weakened in turn (spec/mutants.json); some configuration must catch each
+mutants: $(STAMP)
+	$(PY) -m tether.verify.mutants spec/mutants.json
 
 ## conformance: the model on the spec's grid against TLC's state graph of every conformance configuration
 conformance: $(STAMP)
@@ -58,6 +62,9 @@ bench: $(STAMP)
 	$(PY) bench/plan.py
 	$(PY) bench/schedule.py
 	$(PY) bench/long_run.py
+	$(PY) bench/cycle.py
+	$(PY) bench/journal.py
+	$(PY) bench/daemon.py
 
 clean:
 	rm -rf $(VENV) .pytest_cache .hypothesis build *.egg-info

@@ -305,3 +305,44 @@ def test_a_new_journal_takes_its_places_from_the_simulator(tmp_path):
             if d is not None and d.proc.poll() is None:
                 d.stop()
         sim.stop()
+
+
+def test_the_daemons_steps_make_no_cyclic_garbage(tmp_path):
+    """The daemon serves with the collector off (runtime/daemon/main.py):
+    that is safe only while its steps leave nothing for it to find."""
+    import gc
+    import random
+
+    from tether.runtime.clock import ManualClock
+
+    async def scenario():
+        d = await InProcessDaemon.open(tmp_path / "data", _world())
+        clock = ManualClock(d.clock.now())
+        d.clock = d.driver.clock = d.driver.sim._clock = clock   # simulated time: fast and deterministic
+        sessions = [(await d.new_session(3600.0))[0] for _ in range(4)]
+        rng = random.Random(3)
+        ids = [m.id for m in d.world.modules]
+        gc.collect()
+        gc.disable()
+        gc.set_debug(gc.DEBUG_SAVEALL)
+        try:
+            for _ in range(1500):
+                if len(d.engine.requests) < 16:
+                    s = rng.choice(sessions)
+                    m = await d.submit(s, rng.choice(ids), (rng.uniform(80, 1120), rng.uniform(80, 820)),
+                                       tuple(rng.choice([[], ["notify"], ["acquire"], ["release"]])))
+                    if m["status"] == "queued" and rng.random() < 0.2:
+                        await d.cancel(s, m["id"])
+                clock.advance(0.01)
+                await d.cycle()
+            d.state()
+            gc.collect()
+            found = list(gc.garbage)
+        finally:
+            gc.set_debug(0)
+            gc.garbage.clear()
+            gc.enable()
+        await d.close()
+        assert d.stats.cycles > 1000
+        assert not found, sorted({type(o).__name__ for o in found})
+    asyncio.run(scenario())

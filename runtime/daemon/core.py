@@ -127,7 +127,16 @@ class Stats:
         self.decisions: deque[float] = deque(maxlen=keep)   # the engine's compute per step
         self.steps: deque[float] = deque(maxlen=keep)       # a whole step: controller, engine, journal
         self.gc_pauses: deque[float] = deque(maxlen=keep)   # collections while serving (gc.callbacks)
+        self.gc = [{"generation": g, "count": 0, "max_ms": 0.0, "total_ms": 0.0, "collected": 0} for g in range(3)]
         self.cycles = 0
+
+    def collections(self, generation: int, took: float, collected: int) -> None:
+        """One collection, by generation, since start (the window above forgets)."""
+        g = self.gc[generation]
+        g["count"] += 1
+        g["max_ms"] = max(g["max_ms"], took * 1e3)
+        g["total_ms"] += took * 1e3
+        g["collected"] += collected
 
     @staticmethod
     def _summary(xs) -> dict:
@@ -140,7 +149,7 @@ class Stats:
     def report(self) -> dict:
         return {"cycles": self.cycles, "tick_lateness": self._summary(self.lateness),
                 "decision_time": self._summary(self.decisions), "step_time": self._summary(self.steps),
-                "gc_pauses": self._summary(self.gc_pauses)}
+                "gc_pauses": self._summary(self.gc_pauses), "gc_by_generation": self.gc}
 
 
 class Daemon:
@@ -588,6 +597,10 @@ class Daemon:
                 "controller": self.driver.describe(),
                 "sessions": sum(1 for s in self.sessions.values() if s.left_at is None),
                 "stats": {**self.stats.report(), "journal": self.writer.report()}}
+
+    def busy(self) -> bool:
+        """Whether any motion is under way (a pause now could delay what a module waits for)."""
+        return any(mv.started is not None for mv in self.engine.state.moves.values())
 
     async def close(self) -> None:
         """Shutting down: the journal flushed and closed, the controller let

@@ -64,6 +64,24 @@ class Batch:
     meta: dict[str, str] = field(default_factory=dict)
 
 
+class _Transaction:
+    """BEGIN ... COMMIT, or ROLLBACK on an exception. One class for every
+    transaction: a class made per call would be cyclic garbage each time,
+    which the collector would have to find (tens of ms at a time)."""
+
+    __slots__ = ("db",)
+
+    def __init__(self, db: sqlite3.Connection) -> None:
+        self.db = db
+
+    def __enter__(self) -> None:
+        self.db.execute("BEGIN")
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        self.db.execute("ROLLBACK" if kind else "COMMIT")
+        return False
+
+
 class Journal:
     """One SQLite file; every method commits what it writes before it returns."""
 
@@ -102,17 +120,8 @@ class Journal:
         with self._transaction():
             return write(self.db, Batch(list(events), list(requests), list(sessions)))
 
-    def _transaction(self, db: sqlite3.Connection | None = None):
-        db = self.db if db is None else db
-
-        class _Tx:
-            def __enter__(self):
-                db.execute("BEGIN")
-
-            def __exit__(self, kind, exc, tb):
-                db.execute("ROLLBACK" if kind else "COMMIT")
-                return False
-        return _Tx()
+    def _transaction(self, db: sqlite3.Connection | None = None) -> _Transaction:
+        return _Transaction(self.db if db is None else db)
 
     def connect(self, durable: bool) -> sqlite3.Connection:
         """A second connection to the same file (the writer thread's)."""

@@ -8,9 +8,13 @@ arrival (in the handler). Correctness never depends on tick jitter: the
 controller gets whole paths and moves modules by the kinematics; the
 lateness of every tick is measured and reported in /v1/state.
 
-After start-up the garbage collector is frozen and tuned: what start-up
-allocated is never scanned again, and collections come far less often, so
-no generation-2 collection pauses a cycle for tens of milliseconds.
+After start-up the garbage collector is frozen (what start-up allocated is
+never scanned again) and switched off while serving: the daemon's own
+steps make no cyclic garbage (a test keeps it so), so reference counting
+frees everything, and an automatic collection would only pause a cycle for
+tens of milliseconds (it traverses every young object). A collection runs
+only when the cell is idle (no motion under way) and enough has built up
+since the last one, and what survives it is frozen too.
 
 SIGTERM or Ctrl-C stop it cleanly: WebSockets closed with 1001, the
 controller stopped, the journal closed, within a tick or two.
@@ -33,6 +37,7 @@ from tether.runtime.daemon.core import Daemon
 
 TICK = 0.01        # s: the control loop's period (100 Hz)
 LEASE_CHECK = 0.2  # s between looks at the sessions' leases
+GC_BACKLOG = 200_000   # tracked objects allocated since the last collection before an idle one runs
 
 
 async def control_loop(daemon: Daemon, stop: asyncio.Event, tick: float = TICK) -> None:
@@ -51,9 +56,13 @@ async def control_loop(daemon: Daemon, stop: asyncio.Event, tick: float = TICK) 
 
 
 async def lease_loop(daemon: Daemon, stop: asyncio.Event) -> None:
+    """Leases, and the collector's housekeeping, off the control loop's path."""
     while not stop.is_set():
         await asyncio.sleep(LEASE_CHECK)
         await daemon.expire_leases()
+        if gc.get_count()[0] > GC_BACKLOG and not daemon.busy():
+            gc.collect()
+            gc.freeze()
 
 
 async def serve(daemon: Daemon, host: str, port: int, stop: asyncio.Event, tick: float = TICK,
@@ -68,7 +77,7 @@ async def serve(daemon: Daemon, host: str, port: int, stop: asyncio.Event, tick:
         ready(f"http://{host}:{port}/")
     gc.collect()
     gc.freeze()
-    gc.set_threshold(50_000, 50, 1_000)
+    gc.disable()
     watch = _gc_watch(daemon)
     gc.callbacks.append(watch)
     try:
@@ -78,6 +87,7 @@ async def serve(daemon: Daemon, host: str, port: int, stop: asyncio.Event, tick:
             await stop.wait()
     finally:
         gc.callbacks.remove(watch)
+        gc.enable()
         await close_sockets(app)
         await runner.cleanup()
         await daemon.close()
@@ -91,7 +101,9 @@ def _gc_watch(daemon: Daemon) -> Callable:
         if phase == "start":
             began[0] = time.perf_counter()
         else:
-            daemon.stats.gc_pauses.append(time.perf_counter() - began[0])
+            took = time.perf_counter() - began[0]
+            daemon.stats.gc_pauses.append(took)
+            daemon.stats.collections(info["generation"], took, info["collected"])
     return watch
 
 

@@ -693,6 +693,12 @@ QueueInv ==
                        /\ movePrec[m] < 0 /\ movePrec[m] >= precIndex
                        /\ \A n \in Module : moveRequest[n] = moveRequest[m] => movePrec[n] = movePrec[m]
 
+\* A non_disturbing request never displaces anybody (§3.1): every planned
+\* move that serves one is its own module's.
+NonDisturbingInv ==
+    \A m \in Module : Planned(m) /\ "non_disturbing" \in ReqOf(moveRequest[m]).attrs
+                        => ReqOf(moveRequest[m]).module = m
+
 \* Meant to fail: shows that a displacement cascade of three moves (a
 \* module displaced to clear the way for a displaced module) is reachable.
 DebugNoCascadeInv ==

@@ -375,3 +375,35 @@ def test_missing_java_is_a_clear_tether_error(monkeypatch: pytest.MonkeyPatch, t
     with pytest.raises(tlc.JavaNotFoundError, match="java") as info:
         tlc.find_java()
     assert isinstance(info.value, TetherError)
+
+
+# --- spec mutation coverage (make mutants runs them; here: the table is whole) ------------
+
+def test_every_spec_mutant_applies_once_and_is_recorded_killed() -> None:
+    from tether.verify.mutants import apply
+    doc = json.loads((SPEC / "mutants.json").read_text())
+    text = (SPEC / "Workcell.tla").read_text()
+    names = {m.name: m for m in tlc.load_models(MODELS)}
+    assert len({m["name"] for m in doc["mutants"]}) == len(doc["mutants"])
+    for m in doc["mutants"]:
+        assert apply(text, m["find"], m["replace"], m["name"]) != text
+        assert "killed_by" in m, f"{m['name']}: not run yet (python -m tether.verify.mutants --record)"
+        if m["killed_by"] is not None:      # None: a recorded survivor, a hole listed in the README
+            assert m["killed_by"] in names and m["verdict"] != names[m["killed_by"]].expected
+
+
+def test_a_mutant_whose_text_is_gone_is_refused() -> None:
+    from tether.verify.mutants import apply
+    with pytest.raises(tlc.TLCError, match="occurs 0 times"):
+        apply("Next == Scheduler", "Scheduler \\/ Environment", "", "gone")
+
+
+@needs_java
+def test_the_precedence_and_ownership_configurations_kill_their_mutants(tmp_path) -> None:
+    """The two rules no configuration exercised before MCPrec and MCOwnDisplace."""
+    from tether.verify.mutants import hunt
+    doc = {m["name"]: m for m in json.loads((SPEC / "mutants.json").read_text())["mutants"]}
+    models = {m.name: m for m in tlc.load_models(MODELS)}
+    for mutant, config in (("precedence-ignored-in-progress", "MCPrec"), ("owned-module-displaceable", "MCOwnDisplace")):
+        kill = hunt(SPEC, doc[mutant], [models[config]])
+        assert kill.killed_by == config and kill.verdict != "ok", kill

@@ -483,3 +483,22 @@ def test_a_request_from_a_process_that_has_left_is_a_violation_not_a_crash():
     late = {"t": ev[k]["t"], "action": "Submit", "request": "r9", "process": "p3", "module": "m1",
             "to": [200.0, 150.0], "attributes": []}
     refused(doc, ev[:k + 2] + [late] + ev[k + 2:], "process p3 has left", at=k + 2)
+
+
+def test_a_quiesce_may_not_list_a_request_that_can_be_committed():
+    ev = trace(SIMPLE)
+    listed = [ev[0], {"t": 0.0, "action": "Quiesce", "waiting": [{"request": "r1", "reason": "blocked"}]}]
+    refused(SIMPLE, listed, "it can be committed now", at=1)
+
+
+def test_every_quiesce_of_a_random_run_lists_only_requests_that_cannot_be_committed():
+    rng = random.Random(11)
+    listed = 0
+    for _ in range(40):
+        doc = random_cell(rng)
+        events = trace(doc)
+        assert events[-1]["action"] == "Quiesce"
+        listed += len(events[-1]["waiting"])
+        verdict = check(doc, events)
+        assert verdict.valid, str(verdict)
+    assert listed > 0   # the check had requests to look at

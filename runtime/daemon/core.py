@@ -41,6 +41,7 @@ and the conversation with the controller one step at a time.
 from __future__ import annotations
 
 import asyncio
+import gc
 import hashlib
 import hmac
 import json
@@ -596,7 +597,8 @@ class Daemon:
                 "modules": modules, "seq": self.journal.last_seq(), "incident": self.incident,
                 "controller": self.driver.describe(),
                 "sessions": sum(1 for s in self.sessions.values() if s.left_at is None),
-                "stats": {**self.stats.report(), "journal": self.writer.report()}}
+                "stats": {**self.stats.report(), "journal": self.writer.report(),
+                          "gc_backlog": gc.get_count()[0]}}
 
     def busy(self) -> bool:
         """Whether any motion is under way (a pause now could delay what a module waits for)."""

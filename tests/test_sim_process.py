@@ -171,85 +171,84 @@ async def _daemon(tmp_path: Path, socket: Path) -> InProcessDaemon:
     return await InProcessDaemon.open(tmp_path / "data", _world(), controller=socket)
 
 
+def _with_simulator(tmp_path: Path, body) -> None:
+    """Run ``await body(socket, world)`` beside a simulator served in the same loop."""
+    async def scenario():
+        stop, ready = asyncio.Event(), asyncio.Event()
+        socket = tmp_path / "sim.sock"
+        world = load_scenario(_world())
+        async with asyncio.TaskGroup() as tg:
+            tg.create_task(serve_simulator(socket, {m.id: m.at for m in world.modules}, stop,
+                                           ready=lambda p: ready.set()))
+            await ready.wait()
+            try:
+                await body(socket, world)
+            finally:
+                stop.set()
+    asyncio.run(scenario())
+
+
 def test_recovery_feeds_a_completion_lost_in_the_crash_and_resends_a_lost_path(tmp_path):
     """Two windows a kill -9 can hit: after the controller handed over a
     completion but before the journal recorded it; after the journal
     recorded a Start but before the path reached the controller."""
-    async def scenario():
-        stop = asyncio.Event()
-        socket = tmp_path / "sim.sock"
-        ready = asyncio.Event()
-        world = load_scenario(_world())
-        async with asyncio.TaskGroup() as tg:
-            tg.create_task(serve_simulator(socket, {m.id: m.at for m in world.modules}, stop,
-                                           ready=lambda p: ready.set()))
-            await ready.wait()
-            first = await _daemon(tmp_path, socket)
-            s, _ = await first.new_session()
-            m = await first.submit(s, "m1", (350.0, 300.0), ())
-            assert m["status"] == "moving"
-            await asyncio.sleep(path_time(world.profile, m["path"]) + 0.05)
-            report = await first.driver.sync()            # the completion is handed over ...
-            assert [c.module_id for c in report.completed] == ["m1"]
-            await first.driver.close()                     # ... and the daemon dies before recording it
-            first.journal.close()
+    async def body(socket, world):
+        first = await _daemon(tmp_path, socket)
+        s, _ = await first.new_session()
+        m = await first.submit(s, "m1", (350.0, 300.0), ())
+        assert m["status"] == "moving"
+        await asyncio.sleep(path_time(world.profile, m["path"]) + 0.05)
+        report = await first.driver.sync()            # the completion is handed over ...
+        assert [c.module_id for c in report.completed] == ["m1"]
+        await first.driver.close()                     # ... and the daemon dies before recording it
+        first.journal.close()
 
-            second = await _daemon(tmp_path, socket)
-            assert second.incident is None
-            assert second.move(s, m["id"])["status"] == "done"
-            # a Start journaled whose path never reached the controller: the recorded start is kept
-            lost = second.driver.execute
+        second = await _daemon(tmp_path, socket)
+        assert second.incident is None
+        assert second.move(s, m["id"])["status"] == "done"
+        # a Start journaled whose path never reached the controller: the recorded start is kept
+        lost = second.driver.execute
 
-            async def dropped(*args, **kw):               # the path is lost on the way
-                return None
-            second.driver.execute = dropped
-            m2 = await second.submit(s, "m2", (850.0, 350.0), ())
-            assert m2["status"] == "moving"
-            second.driver.execute = lost
-            await second.driver.close()
-            second.journal.close()
+        async def dropped(*args, **kw):               # the path is lost on the way
+            return None
+        second.driver.execute = dropped
+        m2 = await second.submit(s, "m2", (850.0, 350.0), ())
+        assert m2["status"] == "moving"
+        second.driver.execute = lost
+        await second.driver.close()
+        second.journal.close()
 
-            third = await _daemon(tmp_path, socket)
-            assert third.incident is None
-            for _ in range(200):
-                await third.cycle()
-                if third.move(s, m2["id"])["status"] == "done":
-                    break
-                await asyncio.sleep(0.02)
-            assert third.move(s, m2["id"])["status"] == "done"
-            assert third.move(s, m2["id"])["finished"] == pytest.approx(m2["started"] + path_time(world.profile, m2["path"]))
-            trace = third.journal.events()
-            await third.close()
-            stop.set()
-        verdict = validate(load_scenario(_world()), trace)
+        third = await _daemon(tmp_path, socket)
+        assert third.incident is None
+        for _ in range(200):
+            await third.cycle()
+            if third.move(s, m2["id"])["status"] == "done":
+                break
+            await asyncio.sleep(0.02)
+        assert third.move(s, m2["id"])["status"] == "done"
+        assert third.move(s, m2["id"])["finished"] == pytest.approx(m2["started"] + path_time(world.profile, m2["path"]))
+        trace = third.journal.events()
+        await third.close()
+        verdict = validate(world, trace)
         assert verdict.valid, str(verdict)
-    asyncio.run(scenario())
+    _with_simulator(tmp_path, body)
 
 
 def test_recovery_halts_when_the_controller_disagrees_with_the_journal(tmp_path):
-    async def scenario():
-        stop = asyncio.Event()
-        socket = tmp_path / "sim.sock"
-        ready = asyncio.Event()
-        world = load_scenario(_world())
-        async with asyncio.TaskGroup() as tg:
-            tg.create_task(serve_simulator(socket, {m.id: m.at for m in world.modules}, stop,
-                                           ready=lambda p: ready.set()))
-            await ready.wait()
-            first = await _daemon(tmp_path, socket)
-            await first.driver.close()
-            first.journal.close()
-            await asyncio.to_thread(ask, socket, "fault", module="m7", kind="drift", rate=[-500.0, 0.0])  # no daemon looks
-            await asyncio.sleep(0.05)
-            second = await _daemon(tmp_path, socket)
-            assert second.incident is not None and "recovery" in second.incident["reason"]
-            assert "m7" in second.incident["reason"]
-            trace = second.journal.events()
-            await second.close()
-            stop.set()
+    async def body(socket, world):
+        first = await _daemon(tmp_path, socket)
+        await first.driver.close()
+        first.journal.close()
+        await asyncio.to_thread(ask, socket, "fault", module="m7", kind="drift", rate=[-500.0, 0.0])  # no daemon looks
+        await asyncio.sleep(0.05)
+        second = await _daemon(tmp_path, socket)
+        assert second.incident is not None and "recovery" in second.incident["reason"]
+        assert "m7" in second.incident["reason"]
+        trace = second.journal.events()
+        await second.close()
         assert trace[-1][1]["action"] == "Halt"
-        assert validate(load_scenario(_world()), trace).halted is not None
-    asyncio.run(scenario())
+        assert validate(world, trace).halted is not None
+    _with_simulator(tmp_path, body)
 
 
 # --- the monitor's two checks, and the Halt in a trace ----------------------------------------

@@ -276,3 +276,17 @@ def test_monotonic_clock_offsets_its_source():
     clock = MonotonicClock(source=lambda: next(ticks))
     assert clock.now() == 0.25
     assert clock.now() == 1.0
+
+
+def test_completions_come_in_the_order_the_motions_ended():
+    """A restarted daemon hands over motions under way with their old start
+    times: one that ended earlier may be retired later, and must still be
+    reported first (the trace's times never go back)."""
+    for look in ("poll", "snapshot"):
+        clock, sim = make()
+        clock.set(100.0)
+        sim.execute("m2", [(900.0, 700.0), (900.0, 650.0)], PROFILE, start=99.0)   # ends at about 99.3
+        sim.execute("m1", PATH, PROFILE, start=90.0)    # its execute retires m2 first; m1 ended at about 91
+        done = sim.poll_completed() if look == "poll" else sim.snapshot()[1]
+        assert [c.module_id for c in done] == ["m1", "m2"], look
+        assert done[0].t < done[1].t < 100.0

@@ -454,7 +454,7 @@ class Daemon:
         """The motions that ended, to the engine, each at its kinematic time;
         the step's instant is the report's, so nothing that ended by then is
         missed and the trace's times never go back."""
-        for done in report.completed:
+        for done in sorted(report.completed, key=lambda c: c.t):   # a controller's order need not be time's
             if not done.stopped:
                 mv = self.engine.state.modules[done.module_id].move
                 self._apply(self.engine.completed(done.module_id, done.at, done.t), done.t)

@@ -145,7 +145,9 @@ class SimulatedController:
 
     def poll_completed(self) -> list[Completion]:
         self._settle()
-        ended, self._ended = self._ended, []
+        # In the order they ended: a motion started in the past (a restart's) may
+        # be retired after one that ended later.
+        ended, self._ended = sorted(self._ended, key=lambda c: c.t), []
         return ended
 
     def stop(self, module_id: str | None = None) -> None:
@@ -195,7 +197,7 @@ class SimulatedController:
         last poll (handed over once), every position, the motions under way.
         Every motion that ended by ``now`` is among the completions."""
         now = self._settle()
-        ended, self._ended = self._ended, []
+        ended, self._ended = sorted(self._ended, key=lambda c: c.t), []
         return now, ended, {m: self._position(m, now) for m in self._rest}, dict(self._motions)
 
     def running(self) -> dict[str, Motion]:

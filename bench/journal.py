@@ -46,13 +46,6 @@ def _batch(k: int) -> Batch:
     return Batch(events, [(f"r{k}", "s1", {"id": f"r{k}", "status": "done"})])
 
 
-class _Inline(Writer):
-    """FULL, one commit per batch on the loop's thread: the baseline --durable improves on."""
-
-    def __init__(self, journal: Journal) -> None:
-        super().__init__(journal, grouped=False)
-
-
 async def _run(writer: Writer, rate: float, batches: int) -> dict:
     """Open loop: batch k arrives at k / rate; its latency runs from its
     arrival to its acknowledgement, so a loop blocked by a commit delays
@@ -82,7 +75,7 @@ async def _run(writer: Writer, rate: float, batches: int) -> dict:
 def measure(mode: str, rate: float, batches: int) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         journal = Journal(tmp, durable=mode != "NORMAL")
-        writer = Writer(journal, grouped=True) if mode == "FULL, grouped" else _Inline(journal)
+        writer = Writer(journal, grouped=mode == "FULL, grouped")   # else one commit per batch, inline
 
         async def main() -> dict:
             return await _run(writer, rate, batches)

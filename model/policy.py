@@ -197,11 +197,21 @@ def enabled_actions(state: State, geo: Geometry, now: float) -> list[Action]:
     out += [Action("StartMove", move=vid) for vid, mv in state.moves.items()
             if mv.started is None and startable(state, geo, vid, now)]
     for e in state.queued():
-        if e.id in state.serviceable(e.module) and state.modules[e.module].move is None:
-            c = find_commitment(state, geo, e.id, now)
-            if not isinstance(c, Blocked):
-                out.append(Action("CommitMove", request=e.id, commitment=c))
+        c = committable(state, geo, e.id, now)
+        if c is not None:
+            out.append(Action("CommitMove", request=e.id, commitment=c))
     return out
+
+
+def committable(state: State, geo: Geometry, rid: str, now: float) -> Commitment | None:
+    """What a queued request would commit now (§3.3.1), if it may be served
+    now (its queue is the one serviced, its module has no planned move)."""
+    e = state.requests[rid]
+    if e.status is not Status.QUEUED or rid not in state.serviceable(e.module) \
+            or state.modules[e.module].move is not None:
+        return None
+    c = find_commitment(state, geo, rid, now)
+    return None if isinstance(c, Blocked) else c
 
 
 def apply(state: State, action: Action, now: float, geo: Geometry) -> Step:

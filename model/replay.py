@@ -53,7 +53,7 @@ from tether.model.engine import Engine, EngineError, Output
 from tether.model.events import (NAMES, Cancel, Commit, Complete, EventError, Halt, Leave, Notify, Quiesce,
                                  Reject, Start, Submit, from_json)
 from tether.model.kinematics import path_time, position_at
-from tether.model.policy import startable
+from tether.model.policy import committable, startable
 from tether.model.scheduler import (FINISHED, WORLD, Commitment, Move, Perspective, RequestRecord, State, Status,
                                     displacement_refusal, placements)
 from tether.model.tolerance import later, same_point, same_time
@@ -521,12 +521,10 @@ class _Replay:
             e = self._entry(here, rid)
             if e.status in FINISHED:
                 raise here.broken(f"request {rid} is listed as waiting but is {e.status.value}")
-            if (e.status is Status.QUEUED and e.id in self.state.serviceable(e.module)
-                    and self.state.modules[e.module].move is None):
-                c = find_commitment(self.state, self.geo, e.id, t)   # §3.3.1 on the state as it is now
-                if not isinstance(c, Blocked):
-                    raise here.broken(f"request {rid} is listed as waiting, but it can be committed now "
-                                      f"(step {c.step} of §3.3.1 finds {'a cascade' if c.step == 3 else 'a path'})")
+            c = committable(self.state, self.geo, e.id, t)   # §3.3.1 on the state as it is now
+            if c is not None:
+                raise here.broken(f"request {rid} is listed as waiting, but it can be committed now "
+                                  f"(step {c.step} of §3.3.1 finds {'a cascade' if c.step == 3 else 'a path'})")
         for e in sorted(self.state.requests.values(), key=lambda e: e.seq):
             if e.status not in FINISHED and self.trace_ids[e.id] not in listed:
                 raise here.broken(f"request lost: {self.trace_ids[e.id]} is {e.status.value}, "

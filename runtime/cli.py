@@ -207,8 +207,9 @@ DEFAULT_SIM_SOCKET = ".tether/sim.sock"
 
 
 def _fault(text: str) -> tuple[str, str, tuple[float, float]]:
+    from tether.runtime.drivers.simulated import SimulatedController
     parts = text.split(":")
-    if len(parts) not in (2, 3) or parts[1] not in ("drift", "stall"):
+    if len(parts) not in (2, 3) or parts[1] not in SimulatedController.FAULTS:
         raise argparse.ArgumentTypeError(f"expected MODULE:drift:VX,VY or MODULE:stall, got {text!r}")
     rate = _point(parts[2]) if len(parts) == 3 else (0.0, 0.0)
     return parts[0], parts[1], rate

@@ -20,9 +20,6 @@ import math
 import os
 import random
 import shutil
-import signal
-import subprocess
-import sys
 import time
 from pathlib import Path
 
@@ -32,6 +29,7 @@ import pytest
 from tether.client import Client, state
 from tether.model.kinematics import Profile, path_time, position_at
 from tether.runtime.worlds import PROFILES
+from tests.processes import Daemon, Simulator
 
 CHROMIUM = "/usr/bin/chromium" if os.path.exists("/usr/bin/chromium") else shutil.which("chromium")
 _MISSING = None
@@ -51,31 +49,9 @@ if _MISSING is not None:
 # at start-up, and this closed network refuses it.
 ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
         "--disable-background-networking", "--disable-component-update", "--disable-sync"]
-CLI = [sys.executable, "-m", "tether.runtime.cli"]
 ROOT = Path(__file__).resolve().parents[1]
 ARTIFACTS = ROOT / "test-artifacts"
 WAIT = 15_000   # ms any one condition may take
-
-
-class Daemon:
-    def __init__(self, data: Path, *extra: str) -> None:
-        self.data, self.port, self.extra = data, 0, extra
-        self.start()
-
-    def start(self) -> None:
-        """Start (or restart, on the same port and journal); its stderr goes to a file beside the journal."""
-        self.log = self.data.parent / "daemon.stderr"
-        with open(self.log, "a") as err:
-            self.proc = subprocess.Popen(CLI + ["run", "--port", str(self.port), "--data", str(self.data), *self.extra],
-                                         stdout=subprocess.PIPE, stderr=err, text=True)
-        line = self.proc.stdout.readline()
-        assert line.startswith("tether: serving "), line + self.log.read_text()
-        self.url = line.split()[2].rstrip("/")
-        self.port = int(self.url.rsplit(":", 1)[1])
-
-    def stop(self) -> None:
-        self.proc.send_signal(signal.SIGTERM)
-        self.proc.wait(timeout=10)
 
 
 @pytest.fixture(scope="module")
@@ -425,15 +401,13 @@ def test_the_pages_kinematics_agree_with_the_model(page):
 def test_an_incident_shows_a_banner(browser, tmp_path):
     """The real monitor stops the cell: a module of `tether sim` drifts off its place."""
     from tether.runtime.drivers.remote import ask
-    socket = tmp_path / "sim.sock"
-    sim = subprocess.Popen(CLI + ["sim", "--socket", str(socket)], stdout=subprocess.PIPE, text=True)
-    assert sim.stdout.readline().startswith("tether sim: serving")
-    d = Daemon(tmp_path / "data", "--controller", str(socket))
+    sim = Simulator(tmp_path / "sim.sock")
+    d = Daemon(tmp_path / "data", "--controller", str(sim.socket))
     try:
         page = open_page(browser, d.url)
         banner = page.locator("[data-incident]")
         assert banner.is_hidden()
-        ask(socket, "fault", module="m6", kind="drift", rate=[40.0, 0.0])
+        ask(sim.socket, "fault", module="m6", kind="drift", rate=[40.0, 0.0])
         banner.wait_for(state="visible", timeout=WAIT)
         text = banner.inner_text()
         assert "m6" in text and "tracking limit" in text and "stopped the cell" in text, text
@@ -442,8 +416,7 @@ def test_an_incident_shows_a_banner(browser, tmp_path):
     finally:
         if d.proc.poll() is None:
             d.stop()
-        sim.send_signal(signal.SIGTERM)
-        sim.wait(timeout=10)
+        sim.stop()
 
 
 def test_a_dropped_connection_is_noticed_and_resumed_with_since_missing_nothing(page, daemon):

@@ -23,8 +23,8 @@ import time
 import pytest
 
 from tether.client import ApiError, Client, state
-from tests.test_daemon import Daemon, wait_until
-from tests.test_sim_process import Simulator
+from tests.processes import Daemon, Simulator
+from tests.test_daemon import wait_until
 
 POINTS = int(os.environ.get("TETHER_CRASH_POINTS", "2"))
 MODULES = [f"m{i}" for i in range(1, 9)]

@@ -14,49 +14,14 @@ import os
 import random
 import signal
 import subprocess
-import sys
 import time
-from pathlib import Path
 
 import httpx
 import pytest
 
 from tether.client import ApiError, AsyncClient, Client, NoDaemon, state
 from tether.runtime.daemon.core import Subscriber
-
-CLI = [sys.executable, "-m", "tether.runtime.cli"]
-
-
-class Daemon:
-    def __init__(self, data: Path, *extra: str) -> None:
-        self.data, self.extra, self.port = data, extra, 0
-        self.start()
-
-    def start(self) -> None:
-        """Start (or restart, on the same port and journal)."""
-        self.proc = subprocess.Popen(CLI + ["run", "--port", str(self.port), "--data", str(self.data), *self.extra],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        line = self.proc.stdout.readline()
-        assert line.startswith("tether: serving "), line + self.proc.stderr.read()
-        self.url = line.split()[2].rstrip("/")
-        self.port = int(self.url.rsplit(":", 1)[1])
-
-    def stop(self, sig=signal.SIGTERM) -> float:
-        began = time.monotonic()
-        self.proc.send_signal(sig)
-        self.proc.wait(timeout=10)
-        return time.monotonic() - began
-
-    def trace_validates(self) -> str:
-        world = subprocess.run(CLI + ["trace", "--data", str(self.data), "--world"], capture_output=True, text=True)
-        trace = subprocess.run(CLI + ["trace", "--data", str(self.data)], capture_output=True, text=True)
-        w, t = self.data / "world.json", self.data / "trace.jsonl"
-        w.write_text(world.stdout)
-        t.write_text(trace.stdout)
-        out = subprocess.run(CLI + ["validate", str(w), str(t)], capture_output=True, text=True)
-        assert out.returncode == 0 and out.stdout.startswith("valid"), out.stdout + out.stderr
-        return out.stdout
-
+from tests.processes import CLI, Daemon
 
 @pytest.fixture()
 def daemon(tmp_path):

@@ -25,27 +25,10 @@ from tether.model.replay import validate
 from tether.model.scenario import load_scenario
 from tether.runtime.cells import demo_world
 from tether.runtime.daemon.core import Daemon as InProcessDaemon
-from tether.runtime.daemon.journal import Journal
 from tether.runtime.drivers.controller import ControllerError
 from tether.runtime.drivers.remote import ask, serve_simulator
-from tests.test_daemon import CLI, Daemon, wait_until
-
-
-class Simulator:
-    def __init__(self, socket: Path) -> None:
-        self.socket = socket
-        self.proc = subprocess.Popen(CLI + ["sim", "--socket", str(socket)],
-                                     stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-        line = self.proc.stdout.readline()
-        assert line.startswith("tether sim: serving"), line + self.proc.stderr.read()
-
-    def look(self) -> dict:
-        return ask(self.socket, "look")["positions"]
-
-    def stop(self) -> None:
-        if self.proc.poll() is None:
-            self.proc.send_signal(signal.SIGTERM)
-            self.proc.wait(timeout=10)
+from tests.processes import CLI, Daemon, Simulator
+from tests.test_daemon import wait_until
 
 
 @pytest.fixture()

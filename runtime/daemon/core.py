@@ -54,7 +54,7 @@ from pathlib import Path
 
 from tether.model.engine import Engine, EngineError, Output
 from tether.model.errors import TetherError
-from tether.model.kinematics import path_time, position_at
+from tether.model.kinematics import path_time
 from tether.model.replay import resume
 from tether.model.scenario import load_scenario
 from tether.model.scheduler import RequestRecord, Status
@@ -204,7 +204,7 @@ class Daemon:
         if recorded is None:
             if world_doc is None:
                 raise JournalError(f"{journal.path} is empty and no world was given")
-            doc = {k: v for k, v in world_doc.items() if k != "requests"}
+            doc = _without_requests(world_doc)
             journal.set_meta(origin=repr(time.time()))
         else:
             doc = json.loads(recorded)
@@ -226,10 +226,9 @@ class Daemon:
             except BaseException:
                 await remote.close()
                 raise
-        if recorded is None:
-            load_scenario(json.loads(json.dumps(doc)))   # refuse a bad world before recording it
+        world = load_scenario(json.loads(json.dumps(doc)))   # as a restart will read it back
+        if recorded is None:   # only a world that loads is recorded
             journal.set_meta(world=json.dumps(doc))
-        world = load_scenario(doc)
         events = journal.events()
         verdict, engine = resume(world, [(seq, ev) for seq, ev in events])   # the rules of tether validate
         if not verdict.valid:
@@ -264,7 +263,7 @@ class Daemon:
         for s in self.sessions.values():   # a restart is no one's fault: leases start afresh
             if s.left_at is None:
                 s.lease_until = max(s.lease_until, now + s.lease)
-        self.journal.record(sessions=[s.row() for s in self.sessions.values()])
+        self.journal.commit(Batch(sessions=[s.row() for s in self.sessions.values()]))
 
     async def _reconcile(self) -> None:
         """The journal's motions against the controller's (see the module
@@ -275,8 +274,7 @@ class Daemon:
             ended = {c.module_id: c for c in report.completed if not c.stopped}
             feed, problems = [], []
             for mid, u in st.modules.items():
-                mv = st.moves.get(u.move) if u.move is not None else None
-                mv = mv if mv is not None and mv.started is not None else None
+                mv = self._running(mid)
                 pos, run = report.positions[mid], report.running.get(mid)
                 if mv is None:
                     if run is not None:
@@ -488,15 +486,9 @@ class Daemon:
         if hits:
             a, b = hits[0]
             return f"the shadows of {a} and {b} overlap at t={report.t:.3f}"
-        st, profile = self.engine.state, self.world.profile
-        expected = {}
-        for mid, u in st.modules.items():
-            mv = st.moves.get(u.move) if u.move is not None else None
-            if mv is not None and mv.started is not None:
-                if mv.id in self.sent:
-                    expected[mid] = position_at(profile, mv.path, report.t - mv.started)
-            else:
-                expected[mid] = u.at
+        st = self.engine.state
+        expected = {mid: st.position(mid, report.t) for mid in st.modules
+                    if (mv := self._running(mid)) is None or mv.id in self.sent}   # a path not sent yet: not tracked
         off = tracking_errors(expected, report.positions, TRACKING)
         if off:
             mid, err = off[0]
@@ -523,7 +515,7 @@ class Daemon:
             self.now = t
             self.incident = {"t": t, "reason": reason}
             ev = {"t": t, "action": "Halt", "reason": reason, "at": {m: list(p) for m, p in at.items()}}
-            written = self._write([ev], [], (), {"incident": json.dumps(self.incident)})
+            written = self._write([ev], [], ())   # the Halt is the record: a restart reads the incident from it
         await written
 
     def _apply(self, out: Output, now: float, sessions=()) -> asyncio.Future:
@@ -536,10 +528,10 @@ class Daemon:
             self.progress.pop(e.id, None)
         return self._write(bodies, records, sessions)
 
-    def _write(self, bodies: list[dict], records: list, sessions, meta: dict | None = None) -> asyncio.Future:
+    def _write(self, bodies: list[dict], records: list, sessions) -> asyncio.Future:
         for rid, owner, body in records:
             self.unwritten[rid] = (owner, body)
-        fut = self.writer.write(Batch(bodies, records, list(sessions), meta or {}))
+        fut = self.writer.write(Batch(bodies, records, list(sessions)))
 
         def written(f: asyncio.Future) -> None:
             for rid, _, _ in records:
@@ -604,6 +596,13 @@ class Daemon:
         """Whether any motion is under way (a pause now could delay what a module waits for)."""
         return any(mv.started is not None for mv in self.engine.state.moves.values())
 
+    def _running(self, module: str):
+        """The module's move under way, if it has one started."""
+        st = self.engine.state
+        u = st.modules[module]
+        mv = st.moves[u.move] if u.move is not None else None
+        return mv if mv is not None and mv.started is not None else None
+
     async def close(self) -> None:
         """Shutting down: the journal flushed and closed, the controller let
         go. Motions under way are not stopped: a controller runs its
@@ -613,9 +612,6 @@ class Daemon:
             self.writer.close()
             self.journal.close()
             await self.driver.close()
-
-    def trace(self) -> list[dict]:
-        return [ev for _, ev in self.journal.events()]
 
 
 async def _adopt_positions(doc: dict, remote: RemoteDriver) -> dict:
@@ -634,11 +630,15 @@ async def _adopt_positions(doc: dict, remote: RemoteDriver) -> dict:
     return {**doc, "modules": modules}
 
 
+def _without_requests(doc: dict) -> dict:
+    return {k: v for k, v in doc.items() if k != "requests"}
+
+
 def _same_world(given: dict, recorded: dict, placed: bool) -> bool:
     """Whether a scenario given again is the journal's world; ``placed``:
     the journal took its modules' places from the controller."""
     def essence(doc: dict) -> dict:
-        doc = {k: v for k, v in doc.items() if k != "requests"}
+        doc = _without_requests(doc)
         if placed:
             doc["modules"] = [{k: v for k, v in m.items() if k not in ("at", "path")} for m in doc["modules"]]
         return doc

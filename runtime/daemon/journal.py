@@ -25,7 +25,6 @@ import queue
 import sqlite3
 import threading
 import time
-from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -56,12 +55,11 @@ class SessionRow:
 
 @dataclass
 class Batch:
-    """What one step of the daemon writes: events, request records, session rows, meta."""
+    """What one step of the daemon writes: events, request records, session rows."""
 
     events: list[dict] = field(default_factory=list)
     requests: list[tuple[str, str, dict]] = field(default_factory=list)
     sessions: list[SessionRow] = field(default_factory=list)
-    meta: dict[str, str] = field(default_factory=dict)
 
 
 class _Transaction:
@@ -108,20 +106,17 @@ class Journal:
         return row[0] if row else None
 
     def set_meta(self, **values: str) -> None:
-        with self._transaction():
+        with _Transaction(self.db):
             self.db.executemany("INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)", values.items())
 
     # --- writing ------------------------------------------------------------------
 
-    def record(self, events: Iterable[dict] = (), requests: Iterable[tuple[str, str, dict]] = (),
-               sessions: Iterable[SessionRow] = ()) -> list[int]:
-        """Append events, and write request and session records, in one
-        committed transaction; the events' sequence numbers."""
-        with self._transaction():
-            return write(self.db, Batch(list(events), list(requests), list(sessions)))
-
-    def _transaction(self, db: sqlite3.Connection | None = None) -> _Transaction:
-        return _Transaction(self.db if db is None else db)
+    def commit(self, *batches: Batch, db: sqlite3.Connection | None = None) -> list[list[int]]:
+        """Write the batches in one committed transaction (on ``db``, another
+        connection to this file, if given); each batch's events' sequence numbers."""
+        db = self.db if db is None else db
+        with _Transaction(db):
+            return [write(db, batch) for batch in batches]
 
     def connect(self, durable: bool) -> sqlite3.Connection:
         """A second connection to the same file (the writer thread's)."""
@@ -163,7 +158,6 @@ def write(db: sqlite3.Connection, batch: Batch) -> list[int]:
     db.executemany("INSERT OR REPLACE INTO sessions (id, token_hash, created, lease_until, left_at, lease) "
                    "VALUES (?, ?, ?, ?, ?, ?)",
                    [(s.id, s.token_hash, s.created, s.lease_until, s.left_at, s.lease) for s in batch.sessions])
-    db.executemany("INSERT OR REPLACE INTO meta (key, value) VALUES (?, ?)", batch.meta.items())
     return seqs
 
 
@@ -196,8 +190,7 @@ class Writer:
         fut = loop.create_future()
         if not self.grouped:
             began = time.perf_counter()
-            with self.journal._transaction():
-                seqs = write(self.journal.db, batch)
+            [seqs] = self.journal.commit(batch)
             self._count(1, time.perf_counter() - began)
             fut.set_result(seqs)
         else:
@@ -229,8 +222,7 @@ class Writer:
                 items.append(nxt)
             began = time.perf_counter()
             try:
-                with self.journal._transaction(self.db):
-                    results = [write(self.db, batch) for batch, _, _ in items]
+                results = self.journal.commit(*(batch for batch, _, _ in items), db=self.db)
             except sqlite3.Error as exc:
                 for _, fut, loop in items:
                     loop.call_soon_threadsafe(_fail, fut, JournalError(f"the journal could not commit: {exc}"))

@@ -145,8 +145,12 @@ class SimulatedController:
 
     def poll_completed(self) -> list[Completion]:
         self._settle()
-        # In the order they ended: a motion started in the past (a restart's) may
-        # be retired after one that ended later.
+        return self._hand_over()
+
+    def _hand_over(self) -> list[Completion]:
+        """The motions that ended since the last look, once, in the order they
+        ended: a motion started in the past (a restart's) may be retired after
+        one that ended later (stable: retirement order among equal times)."""
         ended, self._ended = sorted(self._ended, key=lambda c: c.t), []
         return ended
 
@@ -197,8 +201,7 @@ class SimulatedController:
         last poll (handed over once), every position, the motions under way.
         Every motion that ended by ``now`` is among the completions."""
         now = self._settle()
-        ended, self._ended = sorted(self._ended, key=lambda c: c.t), []
-        return now, ended, {m: self._position(m, now) for m in self._rest}, dict(self._motions)
+        return now, self._hand_over(), {m: self._position(m, now) for m in self._rest}, dict(self._motions)
 
     def running(self) -> dict[str, Motion]:
         """The motions under way (a stalled one included: it never ended)."""

@@ -594,7 +594,7 @@ class Daemon:
 
     def busy(self) -> bool:
         """Whether any motion is under way (a pause now could delay what a module waits for)."""
-        return any(mv.started is not None for mv in self.engine.state.moves.values())
+        return any(self._running(mid) is not None for mid in self.engine.state.modules)
 
     def _running(self, module: str):
         """The module's move under way, if it has one started."""

@@ -11,7 +11,14 @@ displace a module to) and wait, re-examined by every cycle, while the rest
 are served. The engine drives the kinematic simulator under a manual
 clock that advances 10 ms per cycle, as the daemon's tick would; every
 ``engine.cycle(now)`` is timed with time.perf_counter. The collector is
-frozen after start-up and tuned as the daemon tunes it (runtime/daemon/main.py).
+frozen after start-up and switched off, as the daemon serves
+(runtime/daemon/main.py).
+
+Two policies: the offline settings (``Settings()``, tether schedule's:
+everything that can be decided is decided in the cycle) and the daemon's
+(``REALTIME``: displacement searches are left to the caller, here run
+between cycles and timed on their own as the daemon's worker thread runs
+them, and a cycle asks at most two questions afresh and makes one commit).
 
 The first table gives p50 / p90 / p99 / max per n in ms, over all cycles
 and split into *quiet* cycles (nothing arrived, finished or was decided
@@ -45,7 +52,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench.workloads import cell  # noqa: E402
-from tether.model.engine import Engine, Settings  # noqa: E402
+from tether.model.engine import REALTIME, Engine, Settings  # noqa: E402
+from tether.model.geometry import ContourGeometry  # noqa: E402
+from tether.model.search import search  # noqa: E402
 from tether.model.events import Event  # noqa: E402
 from tether.model.scenario import load_scenario  # noqa: E402
 from tether.model.world import Request  # noqa: E402
@@ -64,6 +73,7 @@ class Run:
     quiet: list[bool]         # per cycle: nothing arrived, finished or was decided since the one before
     events: list[Event]       # the trace
     waiting: float            # mean share of the open requests waiting in a queue after a cycle
+    searches: list[float]     # s of wall time per search left to the caller (REALTIME), run between cycles
 
 
 def run(n: int, seed: int, cycles: int, settings: Settings = Settings()) -> Run:
@@ -81,7 +91,9 @@ def run(n: int, seed: int, cycles: int, settings: Settings = Settings()) -> Run:
     times: list[float] = []
     quiet: list[bool] = []
     events: list[Event] = []
+    searches: list[float] = []
     waiting = 0.0
+    worker = ContourGeometry(scenario.workspace, {m.id: m for m in scenario.modules}, scenario.profile)
 
     def feed(now: float) -> None:
         for _ in range(BACKLOG * n - len(engine.requests)):
@@ -103,12 +115,18 @@ def run(n: int, seed: int, cycles: int, settings: Settings = Settings()) -> Run:
         events.extend(out.events)
         for cmd in out.commands:
             sim.execute(cmd.module, list(cmd.path), scenario.profile, start=now)
+        for job in engine.searches():   # the daemon's worker thread, here between cycles
+            if engine.wanted(job):
+                began = time.perf_counter()
+                found = search(job, worker)
+                searches.append(time.perf_counter() - began)
+                engine.answer(found)
         if engine.requests:
             waiting += len(engine.state.queued()) / len(engine.requests)
         feed(now)
         before = engine.state.modules
         clock.advance(TICK)
-    return Run(times, quiet, events, waiting / cycles)
+    return Run(times, quiet, events, waiting / cycles, searches)
 
 
 def pct(xs: list[float], p: float) -> float:
@@ -143,20 +161,31 @@ def main() -> None:
     run(8, 99, 200)        # warm-up, untimed: the first run of a process is slower
     gc.collect()
     gc.freeze()
-    gc.set_threshold(50_000, 50, 1_000)   # as the daemon (runtime/daemon/main.py)
+    gc.disable()   # as the daemon serves (runtime/daemon/main.py): its steps make no cyclic garbage
     k = args.baseline_cycles
     lines = [f"control-cycle compute time (Engine.cycle), {BACKLOG} open requests per module to random destinations, "
              f"{TICK * 1e3:g} ms of simulated time per cycle, {args.cycles} cycles x {args.seeds} seeds per n; "
-             "collector frozen and tuned as the daemon's; quiet: nothing arrived, finished or was decided since "
+             "collector frozen and off as the daemon serves; offline settings; quiet: nothing arrived, finished or was decided since "
              "the cycle before:",
              f"{'n':>4} {'cycles':>7} {'waiting':>8} {'served':>7} {'p50 ms':>8} {'p90 ms':>8} {'p99 ms':>8} "
              f"{'max ms':>8}  {'quiet':>6} {'p50 ms':>8} {'p99 ms':>8}  {'other':>6} {'p50 ms':>8} {'p99 ms':>8}"]
     ratios = [f"the same, first {k} cycles of each run, against the unmemoised decision procedure "
               "(Settings(memo=False)) in this process:",
               f"{'n':>4} {'p50 ms':>8} {'off ms':>8} {'x':>6} {'p99 ms':>8} {'off ms':>8} {'x':>6}  traces"]
+    realtime = [f"the daemon's settings (REALTIME: displacement searches left to the caller and run between "
+                f"cycles, as the daemon's worker thread runs them; at most {REALTIME.budget} questions asked "
+                "afresh and one commit per cycle), same worlds and load:",
+                f"{'n':>4} {'cycles':>7} {'waiting':>8} {'served':>7} {'p50 ms':>8} {'p90 ms':>8} {'p99 ms':>8} "
+                f"{'max ms':>8}  {'searches':>8} {'p50 ms':>8} {'p99 ms':>8} {'max ms':>8}  {'p99 x offline':>13}"]
     for n in sizes:
         times, quiet, head, base, served, waiting, same = [], [], [], [], 0, 0.0, True
+        rt, rs, rserved, rwaiting = [], [], 0, 0.0
         for seed in range(1, args.seeds + 1):
+            q = run(n, seed, args.cycles, REALTIME)
+            rt += q.times
+            rs += q.searches
+            rserved += sum(1 for e in q.events if type(e).__name__ == "Complete")
+            rwaiting += q.waiting / args.seeds
             r = run(n, seed, args.cycles)
             times += r.times
             quiet += r.quiet
@@ -172,11 +201,16 @@ def main() -> None:
                      f"{pct(times, 90) * 1e3:>8.3f} {pct(times, 99) * 1e3:>8.3f} {max(times) * 1e3:>8.3f}  "
                      f"{len(calm) / len(times):>6.0%} {pct(calm, 50) * 1e3:>8.3f} {pct(calm, 99) * 1e3:>8.3f}  "
                      f"{len(busy) / len(times):>6.0%} {pct(busy, 50) * 1e3:>8.3f} {pct(busy, 99) * 1e3:>8.3f}")
+        realtime.append(f"{n:>4} {len(rt):>7} {rwaiting:>7.0%} {rserved:>7} {pct(rt, 50) * 1e3:>8.3f} "
+                        f"{pct(rt, 90) * 1e3:>8.3f} {pct(rt, 99) * 1e3:>8.3f} {max(rt) * 1e3:>8.3f}  "
+                        f"{len(rs):>8} {pct(rs, 50) * 1e3:>8.3f} {pct(rs, 99) * 1e3:>8.3f} {max(rs) * 1e3:>8.3f}  "
+                        f"{pct(rt, 99) / pct(times, 99):>13.2f}")
+        print(realtime[-1], flush=True)
         ratios.append(f"{n:>4} {pct(head, 50) * 1e3:>8.3f} {pct(base, 50) * 1e3:>8.3f} "
                       f"{pct(head, 50) / pct(base, 50):>6.2f} {pct(head, 99) * 1e3:>8.3f} {pct(base, 99) * 1e3:>8.3f} "
                       f"{pct(head, 99) / pct(base, 99):>6.2f}  {'identical' if same else 'DIFFERENT'}")
         print(lines[-1], flush=True)
-    report = "\n".join(lines + [""] + ratios + ["", BEFORE])
+    report = "\n".join(lines + [""] + realtime + [""] + ratios + ["", BEFORE])
     print(report)
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(report + "\n", encoding="utf-8")

@@ -12,7 +12,9 @@ exponential gaps (a Poisson stream), each from a random session.
 
 1. **Latency** (``--load-rate`` requests/s in total for ``--seconds``):
    acknowledge = the HTTP round trip of POST /v1/moves (the daemon runs a
-   cycle on arrival and journals it before it answers); commit = from
+   cycle on arrival and journals it before it answers), on a bare
+   keep-alive connection per session (:class:`Wire`; sessions are opened
+   with tether.client); commit = from
    sending the POST to the Commit event of that request arriving on the
    WebSocket (or to the acknowledgement, when it says the move is
    committed already); the same two as the daemon's own trace times
@@ -60,7 +62,7 @@ sys.path.insert(0, str(ROOT))
 import httpx  # noqa: E402
 
 from bench.workloads import cell  # noqa: E402
-from tether.client import ApiError, AsyncClient  # noqa: E402
+from tether.client import AsyncClient, Move  # noqa: E402
 from tether.runtime.cells import demo_world  # noqa: E402
 
 RESULTS = ROOT / "bench" / "results"
@@ -129,6 +131,7 @@ class Watch:
     finish: asyncio.Event = field(default_factory=asyncio.Event)
     refused: int = 0
     floor: list[float] = field(default_factory=list)             # round trips of GET /v1/
+    waited: int = 0                                               # calls that found their connection busy
 
     def event(self, ev: dict, at: float) -> None:
         action, rid = ev.get("action"), ev.get("request")
@@ -168,6 +171,48 @@ class Watch:
             self._end(r)
 
 
+class Wire:
+    """One keep-alive HTTP/1.1 connection, written out by hand: the measuring
+    instrument must cost far less than what it measures (httpx's asyncio
+    client adds milliseconds a call on this machine once its CPUs are busy:
+    a GET /v1/ took 0.5 ms p50 from a bare socket in another process, 5.6 ms
+    through httpx in this one, under the same load). One call at a time per
+    connection (HTTP/1.1 without pipelining); a call that finds it busy
+    waits, and the wait is not counted in the round trip."""
+
+    def __init__(self, reader: asyncio.StreamReader, writer: asyncio.StreamWriter, host: str, token: str) -> None:
+        self.reader, self.writer, self.host, self.token = reader, writer, host, token
+        self.lock = asyncio.Lock()
+        self.waited = 0
+
+    @classmethod
+    async def open(cls, url: str, token: str) -> Wire:
+        host, port = url.removeprefix("http://").split(":")
+        reader, writer = await asyncio.open_connection(host, int(port))
+        return cls(reader, writer, f"{host}:{port}", token)
+
+    async def call(self, method: str, path: str, body: dict | None = None) -> tuple[int, dict, float]:
+        """(status, the JSON answer, the round trip in s: request written to answer read)."""
+        data = json.dumps(body).encode() if body is not None else b""
+        head = (f"{method} {path} HTTP/1.1\r\nHost: {self.host}\r\nAuthorization: Bearer {self.token}\r\n"
+                f"Content-Type: application/json\r\nContent-Length: {len(data)}\r\n\r\n").encode()
+        if self.lock.locked():
+            self.waited += 1
+        async with self.lock:
+            t0 = time.perf_counter()
+            self.writer.write(head + data)
+            header = await self.reader.readuntil(b"\r\n\r\n")
+            lines = header.decode("latin-1").split("\r\n")
+            status = int(lines[0].split()[1])
+            length = next(int(line.split(":", 1)[1]) for line in lines[1:] if line.lower().startswith("content-length:"))
+            doc = json.loads(await self.reader.readexactly(length))
+            return status, doc, time.perf_counter() - t0
+
+    async def close(self) -> None:
+        self.writer.close()
+        await self.writer.wait_closed()
+
+
 def pct(xs: list[float], p: float) -> float:
     if not xs:
         return math.nan
@@ -184,7 +229,7 @@ async def listen(url: str, token: str, watch: Watch, ready: asyncio.Event) -> No
             watch.event(json.loads(text), time.perf_counter())
 
 
-async def drive(url: str, doc: dict, sessions: list[AsyncClient], watch: Watch, rate: float, count: int | None,
+async def drive(url: str, doc: dict, sessions: list[Wire], watch: Watch, rate: float, count: int | None,
                 seconds: float | None, outstanding: int | None, rng: random.Random, on_sent=None) -> float:
     """Send requests open loop at ``rate``/s (exponential gaps) until ``count``
     are sent or ``seconds`` have passed; at most ``outstanding`` unfinished
@@ -195,21 +240,22 @@ async def drive(url: str, doc: dict, sessions: list[AsyncClient], watch: Watch, 
     nxt = began
     sent = 0
 
-    async def one(c: AsyncClient, module: str, to: tuple[float, float]) -> None:
+    async def one(c: Wire, module: str, to: tuple[float, float]) -> None:
         r = Request(time.perf_counter())
         watch.requests.append(r)
-        try:
-            move = await c.move(module, to, ["notify"])
-        except ApiError:
+        status, doc, took = await c.call("POST", "/v1/moves", {"module": module, "to": list(to),
+                                                              "attributes": ["notify"]})
+        if status >= 400:
             watch.refused += 1
             return
-        watch.acked(r, move)
+        r.sent = time.perf_counter() - took   # the round trip only: not a wait for the connection
+        watch.acked(r, Move.of(doc))
 
-    async def probe(c: AsyncClient) -> None:
+    async def probe(c: Wire) -> None:
         """The floor: the round trip of a call that asks nothing of the engine or the journal."""
-        t0 = time.perf_counter()
-        (await c.http.get("/v1/")).raise_for_status()
-        watch.floor.append(time.perf_counter() - t0)
+        status, _, took = await c.call("GET", "/v1/")
+        if status == 200:
+            watch.floor.append(took)
 
     async with asyncio.TaskGroup() as tg:
         while (count is None or sent < count) and (seconds is None or nxt - began < seconds):
@@ -254,30 +300,42 @@ def summary(watch: Watch) -> dict:
     inner = [watch.commit_t[rid] - watch.submit_t[rid] for rid in watch.by_id
              if rid in watch.commit_t and rid in watch.submit_t]
     return {"sent": len(watch.requests), "acked": len(acks), "committed": len(commits), "refused": watch.refused,
-            "ack": acks, "commit": commits, "inner": inner, "floor": watch.floor}
+            "ack": acks, "commit": commits, "inner": inner, "floor": watch.floor, "waited": watch.waited}
+
+
+async def open_sessions(url: str, n: int) -> tuple[list[AsyncClient], list[Wire]]:
+    clients = [await AsyncClient.open(url, lease=600) for _ in range(n)]
+    return clients, [await Wire.open(url, c.token) for c in clients]
+
+
+async def close_sessions(clients: list[AsyncClient], wires: list[Wire]) -> None:
+    for w in wires:
+        await w.close()
+    for c in clients:
+        await c.close()
 
 
 async def phase_latency(d: Daemon, doc: dict, args, rng: random.Random) -> tuple[dict, dict, float, float]:
     watch = Watch()
-    sessions = [await AsyncClient.open(d.url, lease=600) for _ in range(args.sessions)]
+    clients, sessions = await open_sessions(d.url, args.sessions)
     ready = asyncio.Event()
     try:
         async with asyncio.TaskGroup() as tg:
-            listener = tg.create_task(listen(d.url, sessions[0].token, watch, ready))
+            listener = tg.create_task(listen(d.url, clients[0].token, watch, ready))
             await ready.wait()
             took = await drive(d.url, doc, sessions, watch, args.load_rate, None, args.seconds, None, rng)
             st = await stats(d.url)       # the last 4096 ticks: those of this phase
             await settle(watch, 60)
             listener.cancel()
     finally:
-        for c in sessions:
-            await c.close()
+        watch.waited = sum(w.waited for w in sessions)
+        await close_sessions(clients, sessions)
     return summary(watch), st, took, d.rss_mb()
 
 
 async def phase_memory(d: Daemon, doc: dict, args, rng: random.Random) -> tuple[list[tuple[int, int, float]], float]:
     watch = Watch()
-    sessions = [await AsyncClient.open(d.url, lease=600) for _ in range(args.sessions)]
+    clients, sessions = await open_sessions(d.url, args.sessions)
     ready = asyncio.Event()
     samples: list[tuple[int, int, float]] = [(0, 0, d.rss_mb())]
     every = max(1, args.requests // 10)
@@ -287,7 +345,7 @@ async def phase_memory(d: Daemon, doc: dict, args, rng: random.Random) -> tuple[
             samples.append((sent, watch.finished, d.rss_mb()))
     try:
         async with asyncio.TaskGroup() as tg:
-            listener = tg.create_task(listen(d.url, sessions[0].token, watch, ready))
+            listener = tg.create_task(listen(d.url, clients[0].token, watch, ready))
             await ready.wait()
             took = await drive(d.url, doc, sessions, watch, args.rate, args.requests, None, args.outstanding, rng,
                                sample)
@@ -295,8 +353,7 @@ async def phase_memory(d: Daemon, doc: dict, args, rng: random.Random) -> tuple[
             samples.append((len(watch.requests), watch.finished, d.rss_mb()))
             listener.cancel()
     finally:
-        for c in sessions:
-            await c.close()
+        await close_sessions(clients, sessions)
     return samples, len(watch.requests) / took
 
 
@@ -318,9 +375,12 @@ def report_n(n: int, doc: dict, lat: dict, st: dict, took: float, rss: float, me
                      ("the daemon's Submit to Commit (trace times)", lat["inner"])):
         lines.append(f"  {name:<44} {ms(pct(xs, 50))} {ms(pct(xs, 99))} {ms(max(xs) if xs else math.nan)}")
     lines.append(f"  acknowledge / floor: p50 x{pct(lat['ack'], 50) / pct(lat['floor'], 50):.2f}, "
-                 f"p99 x{pct(lat['ack'], 99) / pct(lat['floor'], 99):.2f}")
-    for key, name in (("tick_lateness", "tick lateness"), ("decision_time", "decision time (engine, per step)"),
+                 f"p99 x{pct(lat['ack'], 99) / pct(lat['floor'], 99):.2f}; {lat['waited']} calls found their "
+                 "session's connection busy (their wait is not counted)")
+    for key, name in (("acknowledge_time", "the daemon's own part of an acknowledgement"),
+                      ("tick_lateness", "tick lateness"), ("decision_time", "decision time (engine, per step)"),
                       ("step_time", "step time (controller, engine, journal)"),
+                      ("search_time", "displacement searches (worker thread)"),
                       ("gc_pauses", "garbage-collector pauses")):
         v = s.get(key)
         if v is None:

@@ -126,6 +126,26 @@ class Contour:
             return self.minimum(x1, x0) if k > lo_j else min(left[lo_j - k], self.minimum(x1, xs[k]))
         return m
 
+    def reach(self, x0: float, floor: float) -> tuple[float, float]:
+        """The breakpoints nearest x0 on either side past which the minimum of
+        f from x0 is below ``floor`` (the domain's ends if it never is): for
+        every x1 outside them, minimum(x0, x1) < floor."""
+        xs = self.xs
+        lo, hi = xs[0], xs[-1]
+        acc, prev = float("inf"), x0
+        for j in range(bisect_left(xs, x0), len(xs)):
+            acc, prev = min(acc, self.minimum(prev, xs[j])), xs[j]
+            if acc < floor:
+                hi = xs[j]
+                break
+        acc, prev = float("inf"), x0
+        for j in range(bisect_right(xs, x0) - 1, -1, -1):
+            acc, prev = min(acc, self.minimum(xs[j], prev)), xs[j]
+            if acc < floor:
+                lo = xs[j]
+                break
+        return lo, hi
+
     def segment_free(self, p: tuple[float, float], q: tuple[float, float]) -> bool:
         """True when the straight motion of the centre from p to q stays under f."""
         (px, py), (qx, qy) = p, q

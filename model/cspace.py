@@ -251,8 +251,16 @@ def first_hit(workspace: Workspace, module: Module, obstacles: Sequence[Obstacle
     if not all(_inside(c, xmin, xmax, ymin, ymax) for c in cs):
         return -1
     segments = _segments(cs)
+    # An obstacle whose pieces all lie outside the path's stretch of x is hit
+    # by no segment (a piece is open: it is hit only inside both stretches).
+    xl, xr = min(c[0] for c in cs), max(c[0] for c in cs)
     for k, ob in enumerate(obstacles):
-        if ob.module.id != module.id and _hit(segments, _part(frame, workspace, ob, hw, hh, ymax, memo)[2][1]):
+        if ob.module.id == module.id:
+            continue
+        runs = _part(frame, workspace, ob, hw, hh, ymax, memo)[2][1]
+        if min(run[0][0] for run in runs) >= xr or max(run[-1][1] for run in runs) <= xl:
+            continue
+        if _hit(segments, runs):
             return k
     return None
 

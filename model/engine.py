@@ -33,7 +33,8 @@ from dataclasses import dataclass, replace
 from tether.model.errors import TetherError
 from tether.model.events import Cancel, Event, Quiesce, Reject
 from tether.model.geometry import ContourGeometry, Geometry
-from tether.model.policy import CONTENTION_WEIGHT, PATIENCE, WINDOW, advance, retired, startable
+from tether.model.policy import CONTENTION_WEIGHT, PATIENCE, WINDOW, advance, behind, retired, startable
+from tether.model.search import Found, Search, answered, asking, searches, wanted
 from tether.model.scheduler import (Commitment, Execute, RequestRecord, State, Step, cancel_request, commit_move,
                                     complete_move, initial_state, leave_process, reject_request, retire, start_move,
                                     submit_request)
@@ -55,7 +56,17 @@ class Settings:
     weight: float = CONTENTION_WEIGHT  # s of move time one clashing rival request is worth
     tick: float = 0.05                # s between cycles while a committed move waits for moving modules
     memo: bool = True                 # answers kept across cycles (False: all searched afresh, same decisions)
+    defer: bool = False               # displacement searches left to the caller (Engine.searches; needs memo)
+    budget: int | None = None         # questions asked afresh per cycle at most (None: no limit; needs memo)
     choose: Callable | None = None    # experiments only: the choice across modules (policy.advance)
+
+
+# The daemon's settings: a control cycle's compute is bounded (the
+# displacement searches run off the control loop, at most two questions
+# asked afresh and one commit per cycle), whatever the backlog. Offline
+# drivers (tether schedule, the demo, the benchmarks of the policy) keep the
+# defaults, which decide everything that can be decided at once.
+REALTIME = Settings(defer=True, budget=2)
 
 
 @dataclass(frozen=True, slots=True)
@@ -126,7 +137,31 @@ class Engine:
         s = self.settings
         memo = self.memo if s.memo else None
         return self._take(advance(self.state, self.geometry, now, memo=memo, choose=s.choose,
-                                  window=s.window, patience=s.patience, weight=s.weight))
+                                  window=s.window, patience=s.patience, weight=s.weight, defer=s.defer,
+                                  budget=s.budget))
+
+    # --- searches left to the caller (Settings.defer) ------------------------------------
+    # A displacement search can take many milliseconds; with ``defer`` the
+    # cycle leaves it to the caller, who runs search.search(job, geometry)
+    # wherever it likes (the daemon: on a worker thread, with a geometry of
+    # its own) and hands the answer back. A returned answer is used only
+    # once it is confirmed for the world of the moment, as every kept answer is.
+
+    def searches(self) -> list[Search]:
+        """The displacement searches asked for since the last call, oldest first."""
+        return searches(self.memo)
+
+    def asking(self) -> bool:
+        """Whether searches have been asked for since the last :meth:`searches`."""
+        return asking(self.memo)
+
+    def wanted(self, job: Search) -> bool:
+        """Whether the job's answer is still wanted (its request open, not asked again since)."""
+        return wanted(self.memo, job)
+
+    def answer(self, found: Found) -> bool:
+        """A search's answer; the next cycle uses it. False: no longer wanted."""
+        return answered(self.memo, self.state, found)
 
     # --- decisions made elsewhere ------------------------------------------------------
     # A recorded run (another implementation's trace, the daemon's journal
@@ -151,10 +186,10 @@ class Engine:
     def wake(self, now: float) -> float | None:
         """When the next control cycle is needed (None: not until something
         happens): the earliest end of a motion, and one tick on while a
-        committed move waits to start."""
+        committed move waits to start, or while the budget left requests unexamined."""
         moving = [mv.predicted_finish for mv in self.state.moves.values() if mv.started is not None]
         waiting = any(mv.started is None for mv in self.state.moves.values())
-        times = moving + ([now + self.settings.tick] if waiting and moving else [])
+        times = moving + ([now + self.settings.tick] if (waiting and moving) or behind(self.memo) else [])
         return max(min(times), now) if times else None
 
     def moving(self) -> bool:

@@ -74,6 +74,7 @@ class ContourGeometry:
     _memo: dict = field(default_factory=dict, repr=False, compare=False)
     _parts: dict = field(default_factory=dict, repr=False, compare=False)   # per module: view()'s memo
     _shadows: dict = field(default_factory=dict, repr=False, compare=False)  # (module, place) -> shadow
+    _reaches: dict = field(default_factory=dict, repr=False, compare=False)  # (planner, module, place) -> reach()
 
     def _view(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> View:
         key = _key(module, placements, extra)
@@ -109,11 +110,18 @@ class ContourGeometry:
         """Whether the module standing at ``at`` could take part in an answer
         noted in ``scope``: its notch meets a stretch noted for another
         planning module."""
-        ob = Obstacle(self.modules[module], Stand(at))
+        reaches = self._reaches
         for planner, stretches in scope.stretches.items():
             if planner == module:
                 continue
-            lo, hi = reach(self._view(planner, {}), ob, self._parts_of(planner))
+            key = (planner, module, at)
+            found = reaches.get(key)
+            if found is None:
+                if len(reaches) >= 16 * _MEMO_SIZE:
+                    reaches.clear()
+                found = reaches[key] = reach(self._view(planner, {}), Obstacle(self.modules[module], Stand(at)),
+                                             self._parts_of(planner))
+            lo, hi = found
             if any(lo <= b and hi >= a for a, b in stretches):
                 return True
         return False
@@ -158,14 +166,14 @@ class ContourGeometry:
         return first_hit(self.workspace, mods[module], [Obstacle(mods[mid], pl) for mid, pl in placements.items()],
                          path, self._parts_of(module)) is None
 
-    def blocker(self, module: str, path: Sequence[Point], placements: Placements) -> str | None:
-        """One placed module the module moving along ``path`` would hit (the
-        first in ``placements``' order), or None: the path is free, or one of
-        its points is out of reach. Cheaper than :meth:`hits`: no view is built."""
+    def obstruction(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[bool, str | None]:
+        """:meth:`path_free`, and one placed module the path would hit (the
+        first in ``placements``' order; None: free, or a point of it is out of
+        reach), in one pass over the obstacles: no view is built."""
         mods = self.modules
         obstacles = [Obstacle(mods[mid], pl) for mid, pl in placements.items()]
         k = first_hit(self.workspace, mods[module], obstacles, path, self._parts_of(module))
-        return obstacles[k].module.id if k is not None and k >= 0 else None
+        return k is None, (obstacles[k].module.id if k is not None and k >= 0 else None)
 
     def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
         return self._view(module, placements).hits(path)
@@ -199,8 +207,11 @@ class ContourGeometry:
             return None
         low = v.contour.minimum_from(s[0])
         floor = v.ymin - LENGTH
+        # No place past where the fixed contour first drops 2 LENGTH under
+        # the lowest centre is eligible: only the candidates inside are costed.
+        span = v.contour.reach(s[0], floor - 2 * LENGTH)
         for world in (placements, fixed):
-            for cost, place in self._costed_places(module, at, world, clear):
+            for cost, place in self._costed_places(module, at, world, clear, span):
                 m = low(v.centre(place)[0])
                 if m >= floor or (m >= floor - 2 * LENGTH and self.plan(module, at, place, fixed).found):
                     if stretches is not None:
@@ -257,8 +268,11 @@ class ContourGeometry:
         return [p for _, p in self._costed_places(module, at, placements, clear)]
 
     def _costed_places(self, module: str, at: Point, placements: Placements,
-                       clear: Sequence[tuple[str, Sweep]]) -> list[tuple[float, Point]]:
-        """:meth:`_places`, each with its cost (s: retracting, then across).
+                       clear: Sequence[tuple[str, Sweep]],
+                       span: tuple[float, float] | None = None) -> list[tuple[float, Point]]:
+        """:meth:`_places`, each with its cost (s: retracting, then across);
+        with ``span`` (virtual x), only those within it (and the module's own
+        place), in the same order.
 
         Candidates lie beside the contour's breakpoints, where an obstacle's
         notch begins or ends: LENGTH outside the breakpoint, since notches
@@ -275,6 +289,9 @@ class ContourGeometry:
         lo, hi = v.xmin, v.xmax
         xs = {min(max(b + side, lo), hi) for b in c.xs for side in (-LENGTH, LENGTH)} | {lo, hi}
         xs.discard(x)
+        if span is not None:   # widened by _MARGIN: a place's centre is its x to within a rounding
+            a, b = span[0] - _MARGIN, span[1] + _MARGIN
+            xs = {bx for bx in xs if a <= bx <= b}
         candidates: list[tuple[float, int, Point]] = []
         for k, bx in enumerate(sorted(xs) + [x]):
             own = k == len(xs)   # the module's own x: it only retracts

@@ -29,7 +29,7 @@ from __future__ import annotations
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
-from tether.model.search import Blocked, find_commitment, forget
+from tether.model.search import Blocked, asked_afresh, find_commitment, forget
 from tether.model.errors import InternalError
 from tether.model.events import Event
 from tether.model.kinematics import path_time
@@ -156,28 +156,33 @@ def startable(state: State, geo: Geometry, vid: str, now: float, sweeps: dict | 
     for the same module; while that module alone still stands in the way,
     the move is not free in the whole world either (a path free of every
     placed module is free of each), and the rest of the world need not be
-    built (geometry's ``blocker``, where it has one)."""
+    built (geometry's ``obstruction``, where it has one)."""
     mv = state.moves[vid]
-    witnesses = memo.setdefault(_WITNESSES, {}) if memo is not None and hasattr(geo, "blocker") else None
+    witnesses = memo.setdefault(_WITNESSES, {}) if memo is not None and hasattr(geo, "obstruction") else None
     if witnesses is not None:
-        w = witnesses.get(vid)
-        if w is not None and not geo.path_free(mv.module, mv.path, {
-                w: placement(state, w, Perspective.IN_PROGRESS, now, considered=mv, sweeps=sweeps)}):
-            return False
+        seen = witnesses.get(vid)
+        if seen is not None:
+            w, was = seen
+            pl = placement(state, w, Perspective.IN_PROGRESS, now, considered=mv, sweeps=sweeps)
+            if pl == was:   # where it stood in the way last time: the same question, the same answer
+                return False
+            if not geo.obstruction(mv.module, mv.path, {w: pl})[0]:
+                witnesses[vid] = (w, pl)
+                return False
     world = placements(state, Perspective.IN_PROGRESS, now, considered=mv, exclude=mv.module, sweeps=sweeps)
-    free = geo.path_free(mv.module, mv.path, world)
-    if witnesses is not None:
-        if len(witnesses) >= 4096:
-            witnesses.clear()
-        w = None if free else geo.blocker(mv.module, mv.path, world)
-        if w is None:
-            witnesses.pop(vid, None)
-        else:
-            witnesses[vid] = w
+    if witnesses is None:
+        return geo.path_free(mv.module, mv.path, world)
+    free, w = geo.obstruction(mv.module, mv.path, world)   # one pass: free, and if not, what is in the way
+    if len(witnesses) >= 4096:
+        witnesses.clear()
+    if w is None:
+        witnesses.pop(vid, None)
+    else:
+        witnesses[vid] = (w, world[w])
     return free
 
 
-_WITNESSES = "policy start witnesses"   # the policy's part of the caller's memo: move -> module in its way
+_WITNESSES = "policy start witnesses"   # the policy's part of the caller's memo: move -> (module in its way, where)
 
 
 def judge(state: State, geo: Geometry, rid: str, now: float) -> Action:
@@ -226,7 +231,8 @@ def apply(state: State, action: Action, now: float, geo: Geometry) -> Step:
 
 def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo: dict | None = None,
             choose: Callable[[list[tuple[RequestRecord, Commitment]]], int] | None = None, window: int = WINDOW,
-            patience: int = PATIENCE, weight: float = CONTENTION_WEIGHT) -> Step:
+            patience: int = PATIENCE, weight: float = CONTENTION_WEIGHT, defer: bool = False,
+            budget: int | None = None) -> Step:
     """Take enabled actions by the policy until none is left (one control cycle).
 
     ``memo``: the caller's dict, kept across cycles, for find_commitment's
@@ -237,11 +243,31 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
     by default the first that starts now, else the first. ``window``: how
     many requests that can start now are compared per module (1: the oldest
     of them, else the oldest committable: service in order). ``patience``
-    and ``weight`` (for experiments): PATIENCE and CONTENTION_WEIGHT."""
+    and ``weight`` (for experiments): PATIENCE and CONTENTION_WEIGHT.
+    ``defer`` (with a memo): queued requests' displacement searches are left
+    to the caller (search.find_commitment); until their answers come back
+    those requests wait, and the cycle costs what steps 1 and 2 cost.
+    ``budget`` (with a memo): at most this many questions asked afresh per
+    cycle, and one commit (its starts follow at once); a module whose
+    requests would need more questions waits for the next cycle
+    (:func:`behind` says so, as it does after a commit), and the next cycle
+    begins with it, so every module gets its turn however busy the others
+    are. A cycle so costs a bounded amount whatever the backlog, and what it
+    leaves is done one tick later."""
     events: list[Event] = []
     commands: list[Execute] = []
     clashes = memo.setdefault(_CLASHES, Clashes()) if memo is not None else Clashes()
     sweeps: dict = {}   # the rest of every move in progress at now, asked once per cycle
+    # Committed moves found not free stay so for the rest of the cycle: a
+    # commit gives its moves a lower precedence than every move already
+    # committed, so they stand in no earlier move's IN_PROGRESS world where
+    # they stood before, and a start replaces a module standing at its
+    # path's start by the sweep of that path (a world only grows).
+    held: set[str] = set()
+    limit_at = asked_afresh(memo) + budget if memo is not None and budget is not None else None
+    if memo is not None:
+        memo.pop(_MORE, None)
+    committed = False
 
     def take(step: Step) -> State:
         if not step.enabled:   # the policy chose only enabled actions: a bug if not
@@ -254,13 +280,21 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         if state.inbox:
             state = take(apply(state, judge(state, geo, state.inbox[0], now), now, geo))
             continue
-        ahead = sorted((mv for mv in state.moves.values() if mv.started is None),
+        ahead = sorted((mv for mv in state.moves.values() if mv.started is None and mv.id not in held),
                        key=lambda mv: (-mv.precedence, mv.rank))
-        first = next((mv.id for mv in ahead if startable(state, geo, mv.id, now, sweeps, memo)), None)
+        first = None
+        for mv in ahead:
+            if startable(state, geo, mv.id, now, sweeps, memo):
+                first = mv.id
+                break
+            held.add(mv.id)
         if first is not None:
             state = take(start_move(state, first, True, now))
             continue
-        state, options = _committable(state, geo, now, memo, window)
+        if committed and limit_at is not None:   # the budget's one commit is made: the next is the next cycle's
+            memo[_MORE] = True
+            break
+        state, options = _committable(state, geo, now, memo, window, defer, limit_at)
         if not options:
             break
         index = clashes.update(geo, state.requests) if weight else {}
@@ -274,14 +308,25 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         if oldest.id != e.id:
             state = passed_over(state, oldest.id)
         state = take(commit_move(state, e.id, c, now, geo))
+        committed = True
     return Step(state, tuple(events), tuple(commands))
 
 
 Choice = tuple[RequestRecord, Commitment]
 
 
-def _committable(state: State, geo: Geometry, now: float, memo: dict | None,
-                 window: int) -> tuple[State, dict[str, list[Choice]]]:
+def behind(memo: dict) -> bool:
+    """The last cycle left work for the next (advance's budget): requests
+    unexamined, or a commit after its one."""
+    return memo.get(_CURSOR) is not None or _MORE in memo
+
+
+_CURSOR = "policy cursor"   # the policy's part of the caller's memo: the module the budget stopped at
+_MORE = "policy more"       # ... and whether it stopped after its one commit
+
+
+def _committable(state: State, geo: Geometry, now: float, memo: dict | None, window: int, defer: bool = False,
+                 limit_at: int | None = None) -> tuple[State, dict[str, list[Choice]]]:
     """Per idle module, those requests of its serviceable
     queue that can be committed now, oldest first, up to its first
     ``window`` that can start now (modules ordered by their oldest such
@@ -289,18 +334,41 @@ def _committable(state: State, geo: Geometry, now: float, memo: dict | None,
     modules and queues that may not be serviced are passed over without a
     look at their requests: what those wait for is derived
     (State.waiting_reason), so a cycle costs what the idle modules' windows
-    cost, not the length of every queue."""
+    cost, not the length of every queue.
+
+    ``limit_at``: once the memo has counted this many questions asked
+    afresh, only kept answers are used; a module with a request that would
+    need a new one offers nothing this time, and the memo's cursor names
+    the first such module, where the next call begins. The first idle
+    module looked at is always looked at whole, whatever the budget, so
+    every module gets its turn even while the world keeps changing (the
+    order of the modules looked at changes nothing else: the choices are
+    ordered by their requests' age)."""
     out: dict[str, list[Choice]] = {}
     notes: dict[str, tuple[str, tuple[str, ...]]] = {}
-    for mid, u in state.modules.items():
+    order: list[str] | dict = state.modules
+    if limit_at is not None:
+        cursor = memo.pop(_CURSOR, None)
+        if cursor in state.modules:
+            order = list(state.modules)
+            k = order.index(cursor)
+            order = order[k:] + order[:k]
+    first = True
+    for mid in order:
+        u = state.modules[mid]
         if u.move is not None:
             continue
-        starting = 0
+        starting, whole, first = 0, first, False
         for rid in state.serviceable(mid):
             if starting >= window:   # this module's choice is made
                 break
             e = state.requests[rid]
-            c = find_commitment(state, geo, rid, now, memo)
+            c = find_commitment(state, geo, rid, now, memo, defer,
+                                fresh=whole or limit_at is None or asked_afresh(memo) < limit_at)
+            if c is None:   # the budget is spent: this module's turn is the next cycle's
+                out.pop(mid, None)
+                memo.setdefault(_CURSOR, mid)
+                break
             if isinstance(c, Blocked):
                 notes[rid] = (c.reason, c.blockers)
                 continue

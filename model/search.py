@@ -43,10 +43,36 @@ class Blocked:
     reason: str
     blockers: tuple[str, ...] = ()
     static: bool = False           # decided in the STATIC world alone (so it does not change with time)
+    searching: bool = False        # not decided yet: its displacement search is out (find_commitment's defer)
 
 
-def find_commitment(state: State, geo: Geometry, rid: str, now: float,
-                    memo: dict | None = None) -> Commitment | Blocked:
+SEARCHING = "looking for modules to displace"   # a deferred search's reason, after step 2's
+
+
+@dataclass(frozen=True, slots=True)
+class Search:
+    """A displacement search (§3.3.1 step 3) left to the caller: what
+    find_commitment would have searched for request ``rid`` in ``state``.
+    :func:`search` answers it (pure; any thread, with a geometry of its own),
+    :func:`answered` hands the answer back."""
+
+    rid: str
+    seq: int
+    state: State
+    now: float
+
+
+@dataclass(frozen=True, slots=True)
+class Found:
+    """A :class:`Search`'s answer, with what it depends on (None: every module)."""
+
+    job: Search
+    result: Commitment | Blocked
+    scope: Scope | None
+
+
+def find_commitment(state: State, geo: Geometry, rid: str, now: float, memo: dict | None = None,
+                    defer: bool = False, fresh: bool = True) -> Commitment | Blocked | None:
     """What §3.3.1 commits for request rid now, or why nothing.
 
     ``memo`` (optional, the caller's, kept across control cycles) remembers
@@ -54,6 +80,18 @@ def find_commitment(state: State, geo: Geometry, rid: str, now: float,
     and what the displacement search commits; :class:`Answers`): the same
     question in a world that differs in nothing the answer depends on gets
     the same answer without a new search.
+
+    ``defer`` (with a memo): when steps 1 and 2 find nothing, the
+    displacement search is not run here but left to the caller (a
+    :class:`Search`, from :func:`searches`), and the request is Blocked
+    with ``searching`` set until the answer comes back (:func:`answered`)
+    and is confirmed for the world of the moment, like any kept answer.
+    A control cycle so costs what steps 1 and 2 cost, however long a
+    search takes: the daemon runs searches off its control loop.
+
+    ``fresh`` False (with a memo): only a kept answer is given; None when
+    there is none (the question would need asking afresh). Every question
+    asked afresh is counted in the memo (:func:`asked_afresh`).
     """
     if memo is None:
         return _find(state, geo, rid, now)
@@ -64,11 +102,67 @@ def find_commitment(state: State, geo: Geometry, rid: str, now: float,
     hit = book.get(state, geo, e)
     if hit is not None:
         return hit
+    if not fresh:
+        return None
+    book.fresh += 1
     scope = Scope() if isinstance(geo, ContourGeometry) else None
-    result = _find(state, geo.scoped(scope) if scope is not None else geo, rid, now)
+    result = _find(state, geo.scoped(scope) if scope is not None else geo, rid, now, cascade=not defer)
+    if isinstance(result, Blocked) and result.searching:
+        book.ask(Search(rid, e.seq, state, now))
     if result.step == 3 if isinstance(result, Commitment) else result.static:
         book.put(state, e, result, None if scope is None or scope.whole else scope)
     return result
+
+
+def asked_afresh(memo: dict) -> int:
+    """How many questions find_commitment has asked afresh with this memo."""
+    book = memo.get(_ANSWERS)
+    return book.fresh if book is not None else 0
+
+
+def search(job: Search, geo: Geometry) -> Found:
+    """Run a deferred search: find_commitment's answer for the job's request
+    in the job's state, with what it depends on. Pure: it reads the job and
+    ``geo`` only (give each thread a geometry of its own: its memo is not
+    shared)."""
+    scope = Scope() if isinstance(geo, ContourGeometry) else None
+    result = _find(job.state, geo.scoped(scope) if scope is not None else geo, job.rid, job.now)
+    return Found(job, result, None if scope is None or scope.whole else scope)
+
+
+def searches(memo: dict) -> list[Search]:
+    """The searches left to the caller since it last asked, oldest first."""
+    book = memo.get(_ANSWERS)
+    return book.take() if book is not None else []
+
+
+def asking(memo: dict) -> bool:
+    """Some search has been left to the caller and not taken yet."""
+    book = memo.get(_ANSWERS)
+    return book is not None and bool(book.asked)
+
+
+def wanted(memo: dict, job: Search) -> bool:
+    """The job's answer is still wanted: its request is open, and no newer
+    world has asked again (then the newer job's answer is the one needed)."""
+    book = memo.get(_ANSWERS)
+    return book is not None and book.out.get(job.rid) is job
+
+
+def answered(memo: dict, state: State, found: Found) -> bool:
+    """A deferred search's answer, kept like any other (confirmed for the
+    world of the moment before it is used). False: it was no longer wanted."""
+    job = found.job
+    if not wanted(memo, job):
+        return False
+    book = memo[_ANSWERS]
+    del book.out[job.rid]
+    e = state.requests.get(job.rid)
+    if e is None or e.seq != job.seq or not (found.result.step == 3 if isinstance(found.result, Commitment)
+                                             else found.result.static):
+        return False
+    book.put(job.state, e, found.result, found.scope)
+    return True
 
 
 def forget(memo: dict, ids) -> None:
@@ -77,6 +171,8 @@ def forget(memo: dict, ids) -> None:
     if book is not None:
         for rid in ids:
             book.entries.pop(rid, None)
+            book.out.pop(rid, None)
+            book.asked.pop(rid, None)
 
 
 _ANSWERS = "find_commitment answers"   # their part of the caller's memo
@@ -115,6 +211,10 @@ class Answers:
 
     def __init__(self) -> None:
         self.entries: dict[str, _Answer] = {}
+        self.out: dict[str, Search] = {}     # rid -> the search whose answer is wanted (defer)
+        self.asked: dict[str, Search] = {}   # ... of those, the ones the caller has not taken yet
+        self.fresh = 0                        # questions asked afresh (not answered from here)
+        self._diffs: tuple = (None, {})       # the world, and per earlier world: _changes()
         self.ids: tuple[str, ...] = ()
         self.places: tuple = ()
         self._seen: tuple = (None, None)   # the module and move maps self.places was computed for
@@ -137,22 +237,43 @@ class Answers:
         entry = self.entries.get(e.id)
         if entry is None or entry.seq != e.seq:
             return None
+        if type(entry.result) is Blocked and entry.result.searching and e.id not in self.out:
+            return None   # its search came back with nothing to keep: ask again
         places = self.world(state)
         if entry.places is places:
             return entry.result
         scope = entry.scope
         if scope is None or len(entry.places) != len(places):
             return None
-        for mid, was, now in zip(self.ids, entry.places, places):
-            if was is now or was == now:
-                continue
+        for mid, was, now in self._changes(entry.places, places):
             if mid in scope.modules or geo.depends(scope, mid, _rest(was)) or geo.depends(scope, mid, _rest(now)):
                 return None
         entry.places = places
         return entry.result
 
+    def _changes(self, old: tuple, places: tuple) -> list[tuple[str, tuple, tuple]]:
+        """The modules whose entries differ between two worlds, with both
+        entries; once per world that answers were kept in (confirmed answers
+        share their world), not once per answer."""
+        if self._diffs[0] is not places:
+            self._diffs = (places, {})
+        found = self._diffs[1].get(id(old))
+        if found is None or found[0] is not old:
+            changed = [(mid, was, now) for mid, was, now in zip(self.ids, old, places)
+                       if was is not now and was != now]
+            found = self._diffs[1][id(old)] = (old, changed)   # old kept: its id is not given again meanwhile
+        return found[1]
+
     def put(self, state: State, e: RequestRecord, result: Commitment | Blocked, scope: Scope | None) -> None:
         self.entries[e.id] = _Answer(e.seq, result, self.world(state), scope)
+
+    def ask(self, job: Search) -> None:
+        self.asked.pop(job.rid, None)   # a newer question goes to the back
+        self.out[job.rid] = self.asked[job.rid] = job
+
+    def take(self) -> list[Search]:
+        jobs, self.asked = list(self.asked.values()), {}
+        return jobs
 
 
 def _rest(place: tuple) -> Point:
@@ -161,7 +282,7 @@ def _rest(place: tuple) -> Point:
     return at if end is None else end
 
 
-def _find(state: State, geo: Geometry, rid: str, now: float) -> Commitment | Blocked:
+def _find(state: State, geo: Geometry, rid: str, now: float, cascade: bool = True) -> Commitment | Blocked:
     e = state.requests[rid]
     u = state.modules[e.module]
     if u.move is not None:
@@ -195,6 +316,8 @@ def _find(state: State, geo: Geometry, rid: str, now: float) -> Commitment | Blo
         return Blocked(f"immediate move cannot start now: {second.reason}", second.blockers, static=True)
     if e.has(Attribute.NON_DISTURBING) or second.status is PlanStatus.OUTSIDE:
         return Blocked(second.reason or "no path", second.blockers, static=True)
+    if not cascade:   # left to the caller (find_commitment's defer)
+        return Blocked(f"{second.reason or 'no path'}; {SEARCHING}", second.blockers, static=True, searching=True)
     return _Cascade(state, geo, e, static).run(straight, second)
 
 

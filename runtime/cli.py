@@ -30,6 +30,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TextIO
 
+from tether.model.engine import REALTIME
 from tether.model.errors import InternalError, TetherError
 from tether.model.scenario import load_scenario
 from tether.runtime.plan import plan_answer
@@ -397,6 +398,9 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("--lines", action="store_true",
                    help="one JSON event a line instead of one JSON array; with JSON-lines input every "
                         "event carries \"scenario\": the input line it answers")
+    p.add_argument("--realtime", action="store_true",
+                   help="decide as the daemon does (searches answered between cycles, a bounded cycle) "
+                        "instead of everything that can be decided at once")
     p = verbs.add_parser("validate", help="replay a trace through the model; report the first step that breaks the rules")
     p.add_argument("scenario", help="scenario file ('-': standard input)")
     p.add_argument("trace", help="trace file: JSON lines or a JSON array of events ('-': standard input)")
@@ -460,7 +464,8 @@ def main(argv: list[str] | None = None) -> int:
         return BAD_INPUT
     if args.verb == "plan":
         return serve(source, plan_answer, sys.stdout, sys.stderr)
-    return serve(source, schedule_answer, sys.stdout, sys.stderr, per_event=args.lines)
+    answer = (lambda sc: schedule_answer(sc, REALTIME)) if args.realtime else schedule_answer
+    return serve(source, answer, sys.stdout, sys.stderr, per_event=args.lines)
 
 
 if __name__ == "__main__":

@@ -17,6 +17,7 @@ from tether.model.engine import Engine, Output, Settings
 from tether.model.errors import InternalError
 from tether.model.events import Event
 from tether.model.scheduler import RequestRecord, State
+from tether.model.search import search
 from tether.model.world import Scenario
 from tether.runtime.clock import ManualClock
 from tether.runtime.drivers.simulated import SimulatedController
@@ -71,9 +72,13 @@ def simulate(scenario: Scenario, settings: Settings = Settings()) -> Run:
         cycles += 1
         for cmd in out.commands:
             sim.execute(cmd.module, list(cmd.path), scenario.profile)
+        # Searches left to the driver (Settings.defer) are answered at once,
+        # here; the daemon runs them on a worker thread.
+        answered = sum(engine.answer(search(job, engine.geometry)) for job in engine.searches()
+                       if engine.wanted(job))
         nxt = engine.wake(now)
-        if nxt is None:
-            if not out.events and not out.commands:
+        if nxt is None or answered:
+            if not out.events and not out.commands and not answered:
                 break
             continue
         if cycles >= MAX_CYCLES:
@@ -84,5 +89,5 @@ def simulate(scenario: Scenario, settings: Settings = Settings()) -> Run:
     return Run(engine.state, events, makespan, cycles, slowest, {**finished, **engine.requests})
 
 
-def schedule_answer(scenario: Scenario) -> list[dict]:
-    return [e.to_json() for e in simulate(scenario).events]
+def schedule_answer(scenario: Scenario, settings: Settings = Settings()) -> list[dict]:
+    return [e.to_json() for e in simulate(scenario, settings).events]

@@ -29,6 +29,7 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from tether.model.engine import REALTIME, Settings
 from tether.model.events import Cancel, Quiesce, Reject
 from tether.model.scenario import scenario_from_json
 from tether.runtime.monitor import Monitor
@@ -69,23 +70,26 @@ class Outcome:
     problems: list[str] = field(default_factory=list)
 
 
-def check(doc: dict) -> Outcome:
+POLICIES = {"offline": Settings(), "realtime": REALTIME}   # tether schedule's settings, and the daemon's
+
+
+def check(doc: dict, settings: Settings = Settings()) -> Outcome:
     """Run one scenario document end to end; what went wrong, if anything."""
     out = Outcome(requests=len(doc.get("requests", [])))
     try:
-        _run(doc, out)
+        _run(doc, out, settings)
     except Exception as exc:   # a crash is what the soak looks for: keep it as a finding
         frame = traceback.extract_tb(exc.__traceback__)[-1]
         out.crash = f"{type(exc).__name__}: {exc} ({Path(frame.filename).name}:{frame.lineno})"
     return out
 
 
-def _run(doc: dict, out: Outcome) -> None:
+def _run(doc: dict, out: Outcome, settings: Settings) -> None:
     text = json.dumps(doc)
     scenario = scenario_from_json(text)
     if scenario.requests:
         _check_plan(scenario, plan_answer(scenario), out)
-    run = simulate(scenario)
+    run = simulate(scenario, settings)
     out.cycles, out.slowest = run.cycles, run.slowest
     events = [e.to_json() for e in run.events]
     monitor = Monitor(doc)
@@ -124,14 +128,17 @@ def _check_plan(scenario, answer: dict, out: Outcome) -> None:
 
 
 def soak(seconds: float, seed: int = 1, worlds: int | None = None, out_dir: Path | None = None,
-         progress: Callable[[Report], None] | None = None, **shape) -> Report:
-    """Check worlds seed, seed + 1, ... until the time budget (or ``worlds``) is spent."""
+         progress: Callable[[Report], None] | None = None, policies: tuple[str, ...] = tuple(POLICIES),
+         **shape) -> Report:
+    """Check worlds seed, seed + 1, ... until the time budget (or ``worlds``)
+    is spent; the worlds take turns among ``policies`` (names in POLICIES)."""
     report = Report()
     deadline = time.monotonic() + seconds
     k = seed
     while (worlds is None or report.worlds < worlds) and (worlds is not None or time.monotonic() < deadline):
         doc = world(RandomSource(k), **shape)
-        got = check(doc)
+        policy = policies[(k - seed) % len(policies)]
+        got = check(doc, POLICIES[policy])
         report.worlds += 1
         report.requests += got.requests
         report.module_seconds += got.module_seconds
@@ -145,7 +152,7 @@ def soak(seconds: float, seed: int = 1, worlds: int | None = None, out_dir: Path
         if got.crash:
             report.crashes += 1
         if found:
-            what = "; ".join(f"{kind}: {text}" for kind, text in found)
+            what = f"{policy} policy: " + "; ".join(f"{kind}: {text}" for kind, text in found)
             report.failures.append((k, what))
             if out_dir is not None:
                 _write(out_dir, k, doc, what)
@@ -157,7 +164,8 @@ def soak(seconds: float, seed: int = 1, worlds: int | None = None, out_dir: Path
 
 def _write(out_dir: Path, seed: int, doc: dict, what: str) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
-    failing = dict(doc, description=f"soak seed {seed}: {what}"[:2000])
+    failing = dict(doc, description=f"soak seed {seed}: {what} (tether schedule, with --realtime for "
+                                    f"the realtime policy)"[:2000])
     (out_dir / f"soak-{seed}.json").write_text(json.dumps(failing, indent=1) + "\n", encoding="utf-8")
 
 
@@ -170,6 +178,9 @@ def main(argv: list[str] | None = None) -> int:
                         help="first world's seed (default: a fresh one, printed, so runs cover new worlds)")
     parser.add_argument("--out", type=Path, default=Path("soak-failures"),
                         help="where failing scenarios are written (default soak-failures/)")
+    parser.add_argument("--policy", choices=[*POLICIES, "both"], default="both",
+                        help="tether schedule's settings (offline), the daemon's (realtime), or both, world "
+                             "by world (default both)")
     args = parser.parse_args(argv)
     if args.seed is None:
         args.seed = random.SystemRandom().randrange(10 ** 9)
@@ -180,7 +191,8 @@ def main(argv: list[str] | None = None) -> int:
     def progress(r: Report) -> None:
         print(f"[{time.monotonic() - began:6.0f} s] {r}", file=sys.stderr, flush=True)
 
-    report = soak(args.seconds, args.seed, args.worlds, args.out, progress)
+    policies = tuple(POLICIES) if args.policy == "both" else (args.policy,)
+    report = soak(args.seconds, args.seed, args.worlds, args.out, progress, policies)
     print(f"soak: {report}")
     for seed, what in report.failures[:20]:
         print(f"  seed {seed}: {what}")

@@ -8,6 +8,7 @@ process never blocks on a full pipe.
 
 from __future__ import annotations
 
+import json
 import signal
 import subprocess
 import sys
@@ -42,6 +43,11 @@ class Daemon:
         self.proc.send_signal(sig)
         self.proc.wait(timeout=10)
         return time.monotonic() - began
+
+    def trace(self) -> list[dict]:
+        """The journal's trace (`tether trace`), as events."""
+        out = subprocess.run(CLI + ["trace", "--data", str(self.data)], capture_output=True, text=True)
+        return [json.loads(line) for line in out.stdout.splitlines() if line.strip()]
 
     def trace_validates(self) -> str:
         world = subprocess.run(CLI + ["trace", "--data", str(self.data), "--world"], capture_output=True, text=True)

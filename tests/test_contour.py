@@ -244,6 +244,22 @@ def test_running_minimum_from_a_point_equals_minimum(cs, data):
         assert close(low(x1), f.minimum(x0, x1)), (x0, x1)
 
 
+@settings(max_examples=300, deadline=None)
+@given(st.lists(contours(), min_size=1, max_size=4), st.data())
+def test_reach_bounds_where_the_minimum_stays_above_a_floor(cs, data):
+    """Contour.reach(x0, floor): outside the stretch it gives, the minimum
+    from x0 is below the floor (displacement prunes its candidates by it)."""
+    f = envelope(cs)
+    xs = sample_xs(f)
+    x0 = data.draw(st.sampled_from(xs))
+    floor = data.draw(st.sampled_from(sorted(set(f.pv)) + [min(f.pv) - 1.0, max(f.pv) + 1.0]))
+    lo, hi = f.reach(x0, floor)
+    assert lo <= x0 <= hi
+    for x1 in xs:
+        if x1 < lo or x1 > hi:
+            assert f.minimum(x0, x1) < floor, (x0, x1, lo, hi)
+
+
 @settings(max_examples=200, deadline=None)
 @given(scene(max_obstacles=6), st.data())
 def test_displacement_is_the_nearest_reachable_place(sc, data):

@@ -72,6 +72,23 @@ def test_a_plain_move_with_notify_by_polling_and_by_push(daemon):
     daemon.trace_validates()
 
 
+def test_a_move_that_needs_a_cascade_is_searched_off_the_loop_and_served(daemon):
+    """m1 to where m4 stands: m4 must make way, and m2 for m4 first (a
+    cascade of depth 2, §3.3.1 step 3). The daemon's cycle leaves the search
+    to its worker thread; the answer comes back, is confirmed, and commits
+    the three moves in post-order for the one request."""
+    with Client(daemon.url) as c:
+        m = c.move("m1", (850, 720), ["notify"])
+        assert c.wait(m.id).status == "done"
+    trace = daemon.trace()
+    commits = [ev["module"] for ev in trace if ev["action"] == "Commit" and ev["request"] == m.id]
+    assert commits == ["m2", "m4", "m1"]
+    st = state(daemon.url)
+    assert st.stats["search_time"]["count"] >= 1   # searched on the worker, not in a cycle
+    assert {x.id: x.at for x in st.modules}["m1"] == (850.0, 720.0)
+    daemon.trace_validates()
+
+
 def test_ownership_across_two_sessions(daemon):
     a, b = Client(daemon.url), Client(daemon.url)
     got = a.move("m1", (350, 250), ["acquire"])

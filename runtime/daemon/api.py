@@ -125,6 +125,14 @@ async def delete_session(request: web.Request) -> web.Response:
 
 async def submit_move(request: web.Request) -> web.Response:
     daemon = request.app[DAEMON]
+    began = daemon.perf()
+    try:
+        return await _submit_move(request, daemon)
+    finally:   # from the handler's start (headers parsed) to the answer made: the daemon's own part
+        daemon.stats.acks.append(daemon.perf() - began)
+
+
+async def _submit_move(request: web.Request, daemon: Daemon) -> web.Response:
     s = daemon.authenticate(_token(request))
     body = _decode(await request.read(), MoveBody)
     for i, v in enumerate(body.to):

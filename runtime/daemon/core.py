@@ -34,7 +34,18 @@ happened and carries out what it decides.
   crash is fed at its kinematic time, a path that never reached the
   controller is sent with its recorded start; anything else halts the cell.
 
-Everything here runs on the event loop's thread; the lock keeps the engine
+- **Searches off the loop.** The engine runs with the realtime settings
+  (tether.model.engine.REALTIME): a control cycle leaves every
+  displacement search (§3.3.1 step 3, up to tens of milliseconds) to the
+  daemon and asks at most two questions afresh and one commit per cycle,
+  so a cycle's compute stays bounded whatever the backlog.
+  :meth:`Daemon.search` runs the searches one at a time on a worker thread
+  with a geometry of its own (the model's search is a pure function of the
+  state it was asked in) and hands each answer back to the engine, which
+  uses it only once it is confirmed for the world of the moment; a request
+  waits meanwhile ("looking for modules to displace").
+
+Everything else runs on the event loop's thread; the lock keeps the engine
 and the conversation with the controller one step at a time.
 """
 
@@ -48,11 +59,14 @@ import json
 import secrets
 import time
 from collections import deque
+from concurrent.futures import ThreadPoolExecutor
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from tether.model.engine import Engine, EngineError, Output
+from tether.model.engine import REALTIME, Engine, EngineError, Output
+from tether.model.geometry import ContourGeometry
+from tether.model.search import search
 from tether.model.errors import TetherError
 from tether.model.kinematics import path_time
 from tether.model.replay import resume
@@ -128,6 +142,8 @@ class Stats:
         self.decisions: deque[float] = deque(maxlen=keep)   # the engine's compute per step
         self.steps: deque[float] = deque(maxlen=keep)       # a whole step: controller, engine, journal
         self.gc_pauses: deque[float] = deque(maxlen=keep)   # collections while serving (gc.callbacks)
+        self.searches: deque[float] = deque(maxlen=keep)    # displacement searches on the worker thread
+        self.acks: deque[float] = deque(maxlen=keep)        # POST /v1/moves: request read to answer made
         self.gc = [{"generation": g, "count": 0, "max_ms": 0.0, "total_ms": 0.0, "collected": 0} for g in range(3)]
         self.cycles = 0
 
@@ -150,7 +166,8 @@ class Stats:
     def report(self) -> dict:
         return {"cycles": self.cycles, "tick_lateness": self._summary(self.lateness),
                 "decision_time": self._summary(self.decisions), "step_time": self._summary(self.steps),
-                "gc_pauses": self._summary(self.gc_pauses), "gc_by_generation": self.gc}
+                "gc_pauses": self._summary(self.gc_pauses), "gc_by_generation": self.gc,
+                "search_time": self._summary(self.searches), "acknowledge_time": self._summary(self.acks)}
 
 
 class Daemon:
@@ -161,6 +178,10 @@ class Daemon:
                  perf: Callable[[], float] = time.perf_counter) -> None:
         self.world, self.world_doc = world, world_doc
         self.journal, self.writer, self.clock, self.driver, self.engine = journal, writer, clock, driver, engine
+        engine.settings = REALTIME                  # decisions from here on: a bounded cycle, searches off the loop
+        self.searching = asyncio.Event()            # the engine has asked for searches
+        self.pool: ThreadPoolExecutor | None = None   # the search worker, started by search()
+        self.search_geometry = ContourGeometry(world.workspace, {m.id: m for m in world.modules}, world.profile)
         self.lease = lease
         self.perf = perf
         self.lock = asyncio.Lock()                  # one step at a time: the engine and the controller's conversation
@@ -437,6 +458,8 @@ class Daemon:
                 out = self.engine.cycle(now)
                 written = self._apply(out, now)
                 self.wanted = self.engine.wake(now)
+                if self.engine.asking():
+                    self.searching.set()
                 self.stats.decisions.append(self.perf() - thought)
                 self.stats.cycles += 1
                 hit = self._check(report)
@@ -447,6 +470,29 @@ class Daemon:
         if hit is not None:
             await self.halt(hit)
         return result
+
+    async def search(self) -> None:
+        """Answer the engine's displacement searches, one at a time, on a
+        worker thread, for as long as the daemon serves (module docstring).
+        A search no longer wanted (its request gone, or asked again in a
+        newer world) is skipped; each answer is followed by a cycle that can
+        use it."""
+        loop = asyncio.get_running_loop()
+        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="tether-search")
+        try:
+            while True:
+                await self.searching.wait()
+                self.searching.clear()
+                for job in self.engine.searches():
+                    if not self.engine.wanted(job):
+                        continue
+                    began = self.perf()
+                    found = await loop.run_in_executor(self.pool, search, job, self.search_geometry)
+                    self.stats.searches.append(self.perf() - began)
+                    if self.engine.answer(found):
+                        await self.cycle()
+        finally:
+            self.pool.shutdown(wait=True, cancel_futures=True)   # a search under way ends in milliseconds
 
     def _settle(self, report: Report) -> float:
         """The motions that ended, to the engine, each at its kinematic time;

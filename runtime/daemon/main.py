@@ -1,7 +1,8 @@
 """`tether run`: the daemon's process, its event loop and its life.
 
 One asyncio loop runs everything under one TaskGroup (nothing is fired and
-forgotten): the control loop, the lease reaper and the HTTP server. The
+forgotten): the control loop, the lease reaper, the displacement searches
+(their computing on one worker thread) and the HTTP server. The
 control loop runs a cycle on the periodic tick (100 Hz by default), sooner
 when the engine wants one (a motion's end); requests run one at once on
 arrival (in the handler). Correctness never depends on tick jitter: the
@@ -38,6 +39,7 @@ from tether.runtime.daemon.core import Daemon
 TICK = 0.01        # s: the control loop's period (100 Hz)
 LEASE_CHECK = 0.2  # s between looks at the sessions' leases
 GC_BACKLOG = 200_000   # tracked objects allocated since the last collection before an idle one runs
+SWITCH = 0.0005    # s: the interpreter's switch interval while serving (see serve)
 
 
 async def control_loop(daemon: Daemon, stop: asyncio.Event, tick: float = TICK) -> None:
@@ -78,16 +80,23 @@ async def serve(daemon: Daemon, host: str, port: int, stop: asyncio.Event, tick:
     gc.collect()
     gc.freeze()
     gc.disable()
+    # A search on the worker thread holds the interpreter for at most this
+    # long before the loop's thread gets it back (the default is 5 ms).
+    switch = sys.getswitchinterval()
+    sys.setswitchinterval(SWITCH)
     watch = _gc_watch(daemon)
     gc.callbacks.append(watch)
     try:
         async with asyncio.TaskGroup() as tg:
             tg.create_task(control_loop(daemon, stop, tick))
             tg.create_task(lease_loop(daemon, stop))
+            searcher = tg.create_task(daemon.search())
             await stop.wait()
+            searcher.cancel()   # it waits for work for ever; the other two see stop
     finally:
         gc.callbacks.remove(watch)
         gc.enable()
+        sys.setswitchinterval(switch)
         await close_sockets(app)
         await runner.cleanup()
         await daemon.close()

@@ -20,8 +20,8 @@ exponential gaps (a Poisson stream), each from a random session.
    committed already); the same two as the daemon's own trace times
    (Submit to Commit). As the baseline in the same process, the round
    trip of GET /v1/ (asks nothing of the engine or the journal) at a
-   quarter of the rate, on the same connections: the acknowledgement is
-   also given as a ratio to it. Tick lateness, decision (engine) time, step time
+   quarter of the rate, at independent random times on a connection of
+   its own: the acknowledgement is also given as a ratio to it. Tick lateness, decision (engine) time, step time
    and garbage-collector pauses are the daemon's own, read from GET
    /v1/state (``stats``: its last 4096 ticks); the longest pause is the
    longest of those.
@@ -251,13 +251,24 @@ async def drive(url: str, doc: dict, sessions: list[Wire], watch: Watch, rate: f
         r.sent = time.perf_counter() - took   # the round trip only: not a wait for the connection
         watch.acked(r, Move.of(doc))
 
-    async def probe(c: Wire) -> None:
-        """The floor: the round trip of a call that asks nothing of the engine or the journal."""
-        status, _, took = await c.call("GET", "/v1/")
-        if status == 200:
-            watch.floor.append(took)
+    async def probes(c: Wire, rate: float, until: asyncio.Event) -> None:
+        """The floor: the round trip of a call that asks nothing of the engine
+        or the journal, on a connection of its own, at times of its own (a
+        Poisson stream independent of the requests', so that it does not
+        wait behind the very request it is sent with)."""
+        prng = random.Random(rng.random())
+        while not until.is_set():
+            try:
+                await asyncio.wait_for(until.wait(), prng.expovariate(rate))
+            except TimeoutError:
+                status, _, took = await c.call("GET", "/v1/")
+                if status == 200:
+                    watch.floor.append(took)
 
+    stop_probes = asyncio.Event()
+    floor = await Wire.open(url, sessions[0].token)
     async with asyncio.TaskGroup() as tg:
+        tg.create_task(probes(floor, rate / 4, stop_probes))
         while (count is None or sent < count) and (seconds is None or nxt - began < seconds):
             while outstanding is not None and sent - watch.finished - watch.refused >= outstanding:
                 watch.finish.clear()
@@ -269,12 +280,12 @@ async def drive(url: str, doc: dict, sessions: list[Wire], watch: Watch, rate: f
             to = (min(w - MARGIN, max(MARGIN, x + rng.uniform(-NEAR, NEAR))),
                   min(h - MARGIN, max(MARGIN, y + rng.uniform(-NEAR, NEAR))))
             tg.create_task(one(sessions[rng.randrange(len(sessions))], mid, to))
-            if rng.random() < 0.25:
-                tg.create_task(probe(sessions[rng.randrange(len(sessions))]))
             sent += 1
             if on_sent is not None:
                 on_sent(sent)
             nxt += rng.expovariate(rate)
+        stop_probes.set()
+    await floor.close()
     return time.perf_counter() - began
 
 

@@ -23,7 +23,7 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from tether.model.kinematics import Profile, path_time, position_at
-from tether.model.tolerance import boxes_collide
+from tether.model.tolerance import LENGTH, boxes_collide
 
 Box = tuple[float, float, float, float]
 
@@ -59,7 +59,22 @@ def collisions(bodies: Mapping[str, Body], positions: Mapping[str, tuple[float, 
     """The pairs of modules whose shadows overlap at these positions (the
     daemon's check every tick, at the controller's reported positions)."""
     boxes = [(mid, shadow(bodies[mid], positions[mid], width, height, clearance)) for mid in bodies]
-    return [(a, b) for i, (a, ra) in enumerate(boxes) for b, rb in boxes[i + 1:] if boxes_collide(ra, rb)]
+    # Sweep and prune: in order of left edges, a box is compared only with
+    # those whose left edge comes before its right edge by more than the
+    # tolerance (a later one cannot overlap it by more, in floating point
+    # too: a2 - b0 only falls as b0 grows). The pairs come out as the plain
+    # all-pairs comparison gives them, in module order.
+    order = sorted(range(len(boxes)), key=lambda k: boxes[k][1][0])
+    pairs = []
+    for n, i in enumerate(order):
+        ra = boxes[i][1]
+        for j in order[n + 1:]:
+            rb = boxes[j][1]
+            if not ra[2] - rb[0] > LENGTH:
+                break
+            if boxes_collide(ra, rb):
+                pairs.append((i, j) if i < j else (j, i))
+    return [(boxes[i][0], boxes[j][0]) for i, j in sorted(pairs)]
 
 
 TRACKING = 2.0   # mm: how far a module may be from where its recorded motion puts it

@@ -156,3 +156,32 @@ def test_the_monitor_sees_a_collision():
               {"t": 0.0, "action": "Start", "move": "v1", "module": "m1"}]
     hits = Monitor(json.loads(json.dumps(doc))).feed(events)
     assert [(h.a, h.b) for h in hits] == [("m1", "m2")]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.data())
+def test_the_monitors_sweep_finds_the_pairs_all_pairs_find(data):
+    """runtime.monitor.collisions prunes by left edges; it must report
+    exactly the pairs that comparing every pair reports, in the same order,
+    on modules placed the way the hardware reports them: real coordinates,
+    shadows touching within a hair, edges on the platen's border."""
+    from tether.model.tolerance import LENGTH, boxes_collide
+    from tether.runtime.monitor import Body, collisions, shadow
+    width, height = 1000.0, 800.0
+    n = data.draw(st.integers(2, 12))
+    cables = ("south", "north", "west", "east")
+    bodies = {f"m{k}": Body((data.draw(st.floats(20, 200)), data.draw(st.floats(20, 200))),
+                            data.draw(st.sampled_from(cables)), (0.0, 0.0)) for k in range(n)}
+    positions = {}
+    for k, mid in enumerate(bodies):
+        if k and data.draw(st.booleans()):   # just touching (or a hair into) the one before, along x
+            prev = f"m{k - 1}"
+            px, py = positions[prev]
+            gap = data.draw(st.sampled_from((0.0, LENGTH / 2, LENGTH, 2 * LENGTH, -LENGTH, 1e-9)))
+            x = px + bodies[prev].size[0] / 2 + bodies[mid].size[0] / 2 + gap
+            positions[mid] = (min(max(x, 0.0), width), py)
+        else:
+            positions[mid] = (data.draw(st.floats(0, width)), data.draw(st.floats(0, height)))
+    boxes = [(mid, shadow(bodies[mid], positions[mid], width, height, 2.0)) for mid in bodies]
+    want = [(a, b) for i, (a, ra) in enumerate(boxes) for b, rb in boxes[i + 1:] if boxes_collide(ra, rb)]
+    assert collisions(bodies, positions, width, height, 2.0) == want

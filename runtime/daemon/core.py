@@ -21,8 +21,8 @@ happened and carries out what it decides.
   controller gets the paths to execute: nothing reaches the hardware that
   the journal does not hold. A step runs on the periodic tick, on every
   arrival and when the engine says it needs one.
-- **The monitor** checks every report, sharing no code with the contour
-  kernel: no two shadows overlap at the controller's positions, and every
+- **The monitor** checks the report of every tick's step, sharing no code
+  with the contour kernel: no two shadows overlap at the controller's positions, and every
   module is where its recorded motion says (tracking). On a violation the
   daemon *halts*: every module stopped, a ``Halt`` event journaled, new
   moves refused (409), the incident reported in ``/v1/state``.
@@ -462,7 +462,10 @@ class Daemon:
                     self.searching.set()
                 self.stats.decisions.append(self.perf() - thought)
                 self.stats.cycles += 1
-                hit = self._check(report)
+                # The monitor looks on every tick (100 Hz): a step for an
+                # arrival, between two ticks, leaves it to the next one, so
+                # that an acknowledgement does not wait for it.
+                hit = self._check(report) if arrival is None else None
                 self.stats.steps.append(self.perf() - began)
         if out is not None:
             await written   # committed before anyone is told or anything moves

@@ -56,19 +56,31 @@ def test_a_plain_move_with_notify_by_polling_and_by_push(daemon):
             listener = asyncio.ensure_future(listen())
             await asyncio.sleep(0.2)   # the socket is open before the move
             m = await c.move("m1", (300.5, 320.25), ["notify"])
-            assert m.status in ("moving", "committed") and m.path[0] == (350.0, 150.0)
-            assert m.path[-1] == (300.5, 320.25)
+            assert m.status == "queued"   # acknowledged once durable; the next cycle, at once, decides
             await asyncio.wait_for(listener, 10)
             actions = [e["action"] for e in got]
             assert actions[:4] == ["Submit", "Commit", "Start", "Complete"] and actions[-1] == "Notify"
             assert all(isinstance(e["seq"], int) for e in got)
             done = await c.get(m.id)
             assert done.status == "done" and done.finished is not None
+            assert done.path[0] == (350.0, 150.0) and done.path[-1] == (300.5, 320.25)
     asyncio.run(scenario())
     with Client(daemon.url) as c:
         m = c.move("m3", (400, 700), ["notify"])
         assert c.wait(m.id).status == "done"
         assert [x.id for x in c.moves(status="done")] == [m.id]
+    daemon.trace_validates()
+
+
+def test_an_immediate_request_is_answered_with_its_verdict(daemon):
+    """Other requests are acknowledged queued, once durable, and decided by
+    the cycle that follows; an immediate one's answer is its verdict."""
+    with Client(daemon.url) as c:
+        started = c.move("m3", (400, 700), ["immediate"])
+        assert started.status == "moving" and started.path[-1] == (400.0, 700.0)
+        refused = c.move("m3", (300, 700), ["immediate"])     # m3 is busy: it cannot start now
+        assert refused.status == "rejected" and "busy" in refused.reason
+        assert c.wait(started.id).status == "done"
     daemon.trace_validates()
 
 
@@ -118,8 +130,9 @@ def test_ownership_across_two_sessions(daemon):
 def test_cancel_before_and_after_commit(daemon):
     with Client(daemon.url) as c:
         first = c.move("m2", (700, 300))
+        assert wait_until(lambda: c.get(first.id).status == "moving")
         second = c.move("m2", (800, 350))       # m2 is busy: it waits
-        assert first.status == "moving" and second.status == "queued"
+        assert second.status == "queued"
         assert "busy" in c.get(second.id).waiting_for
         cancelled = c.cancel(second.id)
         assert cancelled.status == "cancelled"
@@ -217,8 +230,9 @@ def test_kill_9_and_restart_lose_nothing(daemon):
     owned = c.move("m5", (160, 300), ["acquire"])
     c.wait(owned.id)
     moving = c.move("m1", (600, 400))
+    assert wait_until(lambda: c.get(moving.id).status == "moving")
     queued = c.move("m1", (400, 200))
-    assert moving.status == "moving" and queued.status == "queued"
+    assert queued.status == "queued"
     daemon.stop(signal.SIGKILL)
     daemon.start()                                         # the same journal
     assert c.get(owned.id).status == "done"                # the token still works

@@ -45,7 +45,7 @@ def test_modules_keep_moving_while_the_daemon_restarts(cell):
     sim, daemon = cell
     c = Client(daemon.url)
     m = c.move("m1", (600, 400))
-    assert m.status == "moving"
+    assert wait_until(lambda: c.get(m.id).status == "moving")   # decided by the cycle after the answer
     daemon.stop(signal.SIGKILL)                              # killed mid-motion
     first = sim.look()["m1"]
     time.sleep(0.3)
@@ -54,6 +54,7 @@ def test_modules_keep_moving_while_the_daemon_restarts(cell):
     assert c.wait(m.id).status == "done"
     assert dict((x.id, x.at) for x in state(daemon.url).modules)["m1"] == (600.0, 400.0)
     m2 = c.move("m1", (500, 300))                            # and it goes on serving
+    assert wait_until(lambda: c.get(m2.id).status == "moving")
     daemon.stop(signal.SIGTERM)                              # a clean stop does not stop the motion either
     wait_until(lambda: sim.look()["m1"] == [500.0, 300.0], timeout=10)   # it finished while no daemon ran
     daemon.start()
@@ -79,7 +80,7 @@ def test_a_drifting_module_halts_the_cell(cell):
     sim, daemon = cell
     c = Client(daemon.url)
     moving = c.move("m2", (700, 300))
-    assert moving.status == "moving"
+    assert wait_until(lambda: c.get(moving.id).status == "moving")
     out = subprocess.run(CLI + ["sim", "--socket", str(sim.socket), "--inject", "m5:drift:0,-80"],
                          capture_output=True, text=True)
     assert out.returncode == 0, out.stderr
@@ -105,7 +106,7 @@ def test_a_stalled_module_halts_the_cell(cell):
     sim, daemon = cell
     with Client(daemon.url) as c:
         m = c.move("m3", (400, 450))
-        assert m.status == "moving"
+        assert wait_until(lambda: c.get(m.id).status == "moving")
         ask(sim.socket, "fault", module="m3", kind="stall")
         st = wait_until(lambda: (s := state(daemon.url)).incident and s)
         assert "m3" in st.incident["reason"]
@@ -179,6 +180,9 @@ def test_recovery_feeds_a_completion_lost_in_the_crash_and_resends_a_lost_path(t
         first = await _daemon(tmp_path, socket)
         s, _ = await first.new_session()
         m = await first.submit(s, "m1", (350.0, 300.0), ())
+        assert m["status"] == "queued"                 # acknowledged once durable; the next cycle decides
+        await first.cycle()
+        m = first.move(s, m["id"])
         assert m["status"] == "moving"
         await asyncio.sleep(path_time(world.profile, m["path"]) + 0.05)
         report = await first.driver.sync()            # the completion is handed over ...
@@ -196,6 +200,8 @@ def test_recovery_feeds_a_completion_lost_in_the_crash_and_resends_a_lost_path(t
             return None
         second.driver.execute = dropped
         m2 = await second.submit(s, "m2", (850.0, 350.0), ())
+        await second.cycle()
+        m2 = second.move(s, m2["id"])
         assert m2["status"] == "moving"
         second.driver.execute = lost
         await second.driver.close()

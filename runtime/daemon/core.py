@@ -14,13 +14,20 @@ happened and carries out what it decides.
   controller.Report`: the motions that ended, fed to the engine at their
   kinematic times, and every position), then what arrived (a request, a
   cancel, a departure: at the report's instant), then the engine's cycle
-  at the same instant, so a request's answer already says whether it was
-  rejected, committed or started. Its records go to the journal; once they
-  are committed (the lock released meanwhile, so that commits can be
+  at the same instant. Its records go to the journal; once they are
+  committed (the lock released meanwhile, so that commits can be
   grouped), the events are published to the WebSocket subscribers and the
   controller gets the paths to execute: nothing reaches the hardware that
   the journal does not hold. A step runs on the periodic tick, on every
   arrival and when the engine says it needs one.
+- **Acknowledged once durable, decided at once after.** A request is
+  answered as soon as its Submit is committed to the journal, ``queued``;
+  the cycle that decides it is the control loop's next, which the answer
+  wakes at once (:attr:`Daemon.nudged`), and its Commit (or Reject) reaches
+  the client on the WebSocket and by polling a millisecond or two later.
+  A request that awaits a verdict is the exception (an immediate one:
+  started now or rejected; an illegal one: rejected): its answer is its
+  verdict, so its step runs the cycle before answering.
 - **The monitor** checks the report of every tick's step, sharing no code
   with the contour kernel: no two shadows overlap at the controller's positions, and every
   module is where its recorded motion says (tracking). On a violation the
@@ -180,6 +187,7 @@ class Daemon:
         self.journal, self.writer, self.clock, self.driver, self.engine = journal, writer, clock, driver, engine
         engine.settings = REALTIME                  # decisions from here on: a bounded cycle, searches off the loop
         self.searching = asyncio.Event()            # the engine has asked for searches
+        self.nudged = asyncio.Event()               # a request waits for a cycle to decide it: run one now
         self.pool: ThreadPoolExecutor | None = None   # the search worker, started by search()
         self.search_geometry = ContourGeometry(world.workspace, {m.id: m for m in world.modules}, world.profile)
         self.lease = lease
@@ -371,13 +379,13 @@ class Daemon:
     # --- moves ---------------------------------------------------------------------------
 
     async def submit(self, s: Session, module: str, to: tuple[float, float], attributes: tuple[str, ...]) -> dict:
-        def arrive(now: float) -> str:
+        def arrive(now: float) -> tuple[str, asyncio.Future]:
             out = self.engine.submit(Request(s.id, module, to, attributes), now)
             rid = out.events[0].request
             self.owners[rid] = s.id
-            self._apply(out, now)
-            return rid
-        rid = await self._step(arrive)
+            return rid, self._apply(out, now)
+        rid, written = await self._step(arrive, decide=False)
+        await written   # the Submit is durable: acknowledged (module docstring)
         return self.move(s, rid)
 
     def move(self, s: Session, rid: str) -> dict:
@@ -436,10 +444,12 @@ class Daemon:
         """A control cycle on the tick: a step with nothing arriving."""
         await self._step(None)
 
-    async def _step(self, arrival: Callable[[float], object] | None):
+    async def _step(self, arrival: Callable[[float], object] | None, decide: bool = True):
         """One step (see the module docstring). ``arrival(now)`` is what
         came in; it may refuse with an ApiError before changing anything.
-        Returns what ``arrival`` returned."""
+        ``decide`` False: no cycle in this step unless a request awaits its
+        verdict (the control loop is nudged to run one at once). Returns
+        what ``arrival`` returned."""
         async with self.lock:
             if self.incident is not None:   # nothing the engine decides follows a Halt in the trace
                 if arrival is None:
@@ -455,8 +465,12 @@ class Daemon:
                 now = self._settle(report)
                 thought = self.perf()
                 result = arrival(now) if arrival is not None else None
-                out = self.engine.cycle(now)
-                written = self._apply(out, now)
+                if decide or self.engine.state.inbox:   # a verdict is due (illegal, immediate): now
+                    out = self.engine.cycle(now)
+                    written = self._apply(out, now)
+                else:
+                    out, written = Output(), None
+                    self.nudged.set()
                 self.wanted = self.engine.wake(now)
                 if self.engine.asking():
                     self.searching.set()
@@ -468,7 +482,8 @@ class Daemon:
                 hit = self._check(report) if arrival is None else None
                 self.stats.steps.append(self.perf() - began)
         if out is not None:
-            await written   # committed before anyone is told or anything moves
+            if written is not None:
+                await written   # committed before anyone is told or anything moves
             await self._send(out.commands, now)
         if hit is not None:
             await self.halt(hit)

@@ -4,8 +4,9 @@ One asyncio loop runs everything under one TaskGroup (nothing is fired and
 forgotten): the control loop, the lease reaper, the displacement searches
 (their computing on one worker thread) and the HTTP server. The
 control loop runs a cycle on the periodic tick (100 Hz by default), sooner
-when the engine wants one (a motion's end); requests run one at once on
-arrival (in the handler). Correctness never depends on tick jitter: the
+when the engine wants one (a motion's end) or a request waits to be
+decided (it was acknowledged once its arrival was journaled, and nudges
+the loop). Correctness never depends on tick jitter: the
 controller gets whole paths and moves modules by the kinematics; the
 lateness of every tick is measured and reported in /v1/state.
 
@@ -49,9 +50,14 @@ async def control_loop(daemon: Daemon, stop: asyncio.Event, tick: float = TICK) 
         deadline = nxt
         if daemon.wanted is not None:
             deadline = min(deadline, loop.time() + max(0.0, daemon.wanted - daemon.clock.now()))
-        await asyncio.sleep(max(0.0, deadline - loop.time()))
-        woke = loop.time()
-        daemon.stats.lateness.append(max(0.0, woke - deadline))
+        try:   # until the tick, or sooner when a request waits to be decided
+            await asyncio.wait_for(daemon.nudged.wait(), max(0.0, deadline - loop.time()))
+        except TimeoutError:
+            woke = loop.time()
+            daemon.stats.lateness.append(max(0.0, woke - deadline))
+        else:
+            woke = loop.time()
+        daemon.nudged.clear()
         await daemon.cycle()
         while nxt <= woke:
             nxt += tick

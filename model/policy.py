@@ -339,26 +339,25 @@ def _committable(state: State, geo: Geometry, now: float, memo: dict | None, win
     ``limit_at``: once the memo has counted this many questions asked
     afresh, only kept answers are used; a module with a request that would
     need a new one offers nothing this time, and the memo's cursor names
-    the first such module, where the next call begins. The first idle
-    module looked at is always looked at whole, whatever the budget, so
-    every module gets its turn even while the world keeps changing (the
-    order of the modules looked at changes nothing else: the choices are
-    ordered by their requests' age)."""
+    the first such module, where the next call begins, and which it looks
+    at whole, whatever the budget, so every module gets its turn even while
+    the world keeps changing (the order of the modules looked at changes
+    nothing else: the choices are ordered by their requests' age)."""
     out: dict[str, list[Choice]] = {}
     notes: dict[str, tuple[str, tuple[str, ...]]] = {}
     order: list[str] | dict = state.modules
+    cursor = None
     if limit_at is not None:
         cursor = memo.pop(_CURSOR, None)
         if cursor in state.modules:
             order = list(state.modules)
             k = order.index(cursor)
             order = order[k:] + order[:k]
-    first = True
     for mid in order:
         u = state.modules[mid]
         if u.move is not None:
             continue
-        starting, whole, first = 0, first, False
+        starting, whole = 0, mid == cursor
         for rid in state.serviceable(mid):
             if starting >= window:   # this module's choice is made
                 break

@@ -6,7 +6,7 @@ PY     := $(VENV)/bin/python
 STAMP  := $(VENV)/.installed-stamp
 PYTEST := $(PY) -m pytest
 
-.PHONY: run demo test spec mutants conformance proofs bench soak crash setup clean
+.PHONY: run demo test spec mutants model-mutants conformance proofs bench soak crash setup clean
 
 setup: $(STAMP)
 
@@ -35,6 +35,10 @@ spec: $(STAMP)
 ## mutants: each guard of the spec's Next removed or weakened in turn (spec/mutants.json); some configuration must catch each
 mutants: $(STAMP)
 	$(PY) -m tether.verify.mutants spec/mutants.json
+
+## model-mutants: each rule of the model removed or weakened in turn (verify/model_mutants.json); some check of make test or make conformance must catch each
+model-mutants: $(STAMP)
+	$(PY) -m tether.verify.model_mutants verify/model_mutants.json
 
 ## conformance: the model on the spec's grid against TLC's state graph of every conformance configuration
 conformance: $(STAMP)

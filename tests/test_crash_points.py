@@ -24,7 +24,7 @@ import pytest
 
 from tether.client import ApiError, Client, state
 from tests.processes import Daemon, Simulator
-from tests.test_daemon import wait_until
+from tests.test_daemon import settled, wait_until
 
 POINTS = int(os.environ.get("TETHER_CRASH_POINTS", "2"))
 MODULES = [f"m{i}" for i in range(1, 9)]
@@ -63,8 +63,7 @@ def test_kill_9_at_a_random_moment_loses_nothing_acknowledged(tmp_path, point):
         RESTARTS.append(time.monotonic() - began)
         for c, rid, _ in acked:                           # the tokens still work, every request is known
             assert c.get(rid).id == rid
-        wait_until(lambda: all(m.state in ("idle", "waiting") for m in state(d.url).modules), timeout=90)
-        st = state(d.url)
+        st = wait_until(lambda: settled(d.url), timeout=90)
         assert st.incident is None, st.incident
         for c, rid, _ in acked:
             m = c.get(rid)

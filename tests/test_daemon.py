@@ -41,6 +41,20 @@ def wait_until(check, timeout=10.0, poll=0.02):
     raise AssertionError("timed out")
 
 
+def settled(url: str):
+    """The daemon's state once the cell has come to rest: no module moving
+    or committed, and nothing journaled over a look 0.3 s later (a request
+    still to be decided is decided within a tick or two, and that is in the
+    trace), or None."""
+    first = state(url)
+    if not all(m.state in ("idle", "waiting") for m in first.modules):
+        return None
+    time.sleep(0.3)
+    again = state(url)
+    quiet = again.raw["seq"] == first.raw["seq"] and all(m.state in ("idle", "waiting") for m in again.modules)
+    return again if quiet else None
+
+
 # --- moves -----------------------------------------------------------------------
 
 def test_a_plain_move_with_notify_by_polling_and_by_push(daemon):
@@ -285,7 +299,7 @@ def test_random_clients_under_load_the_trace_validates(daemon):
         ids.append((c, c.move(module, to, attrs).id))
         time.sleep(rng.uniform(0, 0.05))
     # Quiet: nothing moving or committed; then every request is finished or waits with a reason.
-    wait_until(lambda: all(m.state in ("idle", "waiting") for m in state(daemon.url).modules), timeout=60)
+    wait_until(lambda: settled(daemon.url), timeout=60)
     for c, rid in ids:
         m = c.get(rid)
         assert m.final or (m.status == "queued" and m.waiting_for), m

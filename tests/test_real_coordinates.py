@@ -185,3 +185,14 @@ def test_the_monitors_sweep_finds_the_pairs_all_pairs_find(data):
     boxes = [(mid, shadow(bodies[mid], positions[mid], width, height, 2.0)) for mid in bodies]
     want = [(a, b) for i, (a, ra) in enumerate(boxes) for b, rb in boxes[i + 1:] if boxes_collide(ra, rb)]
     assert collisions(bodies, positions, width, height, 2.0) == want
+
+
+def test_the_monitors_sweep_keeps_an_overlap_of_half_a_millimetre():
+    """The sweep's stopping rule at its edge: two shadows side by side that
+    overlap by 0.5 mm along x are a collision, whatever the order the sweep
+    meets them in."""
+    from tether.runtime.monitor import Body, collisions
+    bodies = {"a": Body((100.0, 100.0), "south", (0.0, 0.0)), "b": Body((100.0, 100.0), "south", (0.0, 0.0))}
+    for xa, xb in ((100.0, 199.5), (199.5, 100.0)):
+        assert collisions(bodies, {"a": (xa, 50.0), "b": (xb, 50.0)}, 1000.0, 800.0, 0.0) == [("a", "b")]
+    assert collisions(bodies, {"a": (100.0, 50.0), "b": (200.0, 50.0)}, 1000.0, 800.0, 0.0) == []   # touching

@@ -352,3 +352,89 @@ def test_the_engine_refuses_impossible_completions():
     with pytest.raises(EngineError, match="not at the end of its path"):
         engine.completed("m1", (300.0, 150.0), 1.0)
     assert engine.wake(0.0) == engine.state.moves["v1"].predicted_finish
+
+
+def test_the_commit_guard_refuses_a_cascade_that_displaces_anothers_module():
+    """CommitMove's guard on its own (a trace replayed, a commitment handed
+    in): the cascade that serves m1 by displacing m2 is committed while m2
+    is idle and nobody's, and refused, naming the owner, once p1 owns m2.
+    The search would never offer it then; the guard must not rely on that
+    (found by make model-mutants: nothing else exercised this clause)."""
+    import json
+    from tether.model.scenario import load_scenario
+    from tether.model.search import find_commitment
+    from tether.runtime.cells import demo_world
+    sc = load_scenario(json.loads(json.dumps(demo_world())))
+    place = (850.0, 210.0)
+
+    def after_m2_moves(attributes) -> tuple[Engine, float]:
+        e = Engine(sc)
+        e.submit(Request("p1", "m2", place, attributes), 0.0)
+        [cmd] = e.cycle(0.0).commands
+        t = e.state.moves[cmd.move].predicted_finish
+        e.completed("m2", place, t)
+        e.submit(Request("p2", "m1", place, ()), t)
+        return e, t
+
+    free, t = after_m2_moves(())
+    rid = free.state.queued()[0].id
+    cascade = find_commitment(free.state, free.geometry, rid, t)
+    assert [mid for mid, _ in cascade.chain] == ["m2", "m1"]
+    free.commit(rid, cascade, t)                          # m2 nobody's: the guard lets it through
+
+    owned, t = after_m2_moves(("acquire",))
+    assert owned.state.modules["m2"].owner == "p1"
+    with pytest.raises(EngineError, match="owned by p1"):
+        owned.commit(owned.state.queued()[0].id, cascade, t)
+
+
+def test_a_move_in_progress_sweeps_only_what_is_left_of_its_path():
+    """§3.2: a moving module takes up the rest of its path, not the whole. m2
+    moves; m7's request crosses where m2 was at first: at the start m7 must
+    wait (step 2), by 80% of m2's motion it starts at once (step 1), and the
+    cycle then starts it (found by make model-mutants: sweeping the whole
+    path of a moving module, always safe, was noticed by no check)."""
+    import json
+    from tether.model.scenario import load_scenario
+    from tether.model.search import find_commitment
+    from tether.runtime.cells import demo_world
+    sc = load_scenario(json.loads(json.dumps(demo_world())))
+    e = Engine(sc)
+    e.submit(Request("p1", "m2", (690.0, 300.0), ()), 0.0)
+    [cmd] = e.cycle(0.0).commands
+    late = 0.8 * e.state.moves[cmd.move].predicted_finish
+    e.submit(Request("p2", "m7", (910.0, 130.0), ()), 0.0)
+    rid = e.state.queued()[0].id
+    assert find_commitment(e.state, e.geometry, rid, 0.0).step == 2
+    assert find_commitment(e.state, e.geometry, rid, late).step == 1
+    started = [ev.module for ev in e.cycle(late).events if type(ev).__name__ == "Start"]
+    assert started == ["m7"]
+
+
+def test_an_oldest_request_passed_over_patience_times_is_served_next():
+    """The policy's ageing: m1 has a far request, the oldest, and a stream
+    of near ones that are always cheaper. The far one is passed over at
+    most PATIENCE times, then served (found by make model-mutants: without
+    ageing no check noticed the far request waiting as long as near ones
+    kept coming)."""
+    import json
+    from tether.model.policy import PATIENCE
+    from tether.model.scenario import load_scenario
+    from tether.runtime.cells import demo_world
+    sc = load_scenario(json.loads(json.dumps(demo_world())))
+    e = Engine(sc)
+    far = e.submit(Request("p1", "m1", (350.0, 600.0), ()), 0.0).events[0].request
+    near = [(360.0, 160.0), (340.0, 150.0)]
+    now, served = 0.0, []
+    for k in range(3 * PATIENCE):
+        while len(e.state.modules["m1"].others_queue) < 3:     # near ones always waiting
+            e.submit(Request("p1", "m1", near[len(served) % 2], ()), now)
+        out = e.cycle(now)
+        for cmd in out.commands:
+            mv = e.state.moves[cmd.move]
+            now = mv.predicted_finish
+            e.completed("m1", mv.path[-1], now)
+            served.append(mv.request)
+        if far in served:
+            break
+    assert far in served and served.index(far) <= PATIENCE, served

@@ -12,11 +12,14 @@ mutant's checks are run on the copy in order until one fails: that check
 or ``conformance`` (``make conformance``'s model-against-TLC check). The
 copy is imported as ``tether`` ahead of the editable install (PYTHONPATH;
 the runner makes sure of it before it trusts a verdict), and the checks'
-own subprocesses (the daemon, the CLI) inherit it.
+own subprocesses (the daemon, the CLI) inherit it. Hypothesis runs
+derandomized (tests/conftest.py), so a mutant's killer is the same on
+every run.
 
 The record (``killed_by``, written by ``--record``) is compared on every
 run: a mutant that survives, or dies by another check than recorded, is a
-failure, so the kill table in the repository is the one the current code
+failure (a mutant may be held ``equivalent``, with the reason: then it
+must survive, and its killing would be the failure), so the kill table in the repository is the one the current code
 and tests give. A check that runs past its time limit counts as a kill
 (``make test`` would hang) and is recorded as such.
 
@@ -77,6 +80,7 @@ def _env(pkg: Path) -> dict:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(pkg) + (os.pathsep + env["PYTHONPATH"] if env.get("PYTHONPATH") else "")
     env.setdefault("TETHER_CRASH_POINTS", "2")
+    env["TETHER_HYPOTHESIS_PROFILE"] = "derandomize"   # the same examples every run: the same killer (tests/conftest.py)
     return env
 
 
@@ -119,6 +123,7 @@ def main(argv: list[str] | None = None) -> int:
     doc = json.loads(args.mutants.read_text(encoding="utf-8"))
     chosen = [m for m in doc["mutants"] if not args.only or m["name"] in args.only]
     failures = 0
+    kills: dict[str, str | None] = {}
     for m in chosen:
         try:
             kill = hunt(m)
@@ -128,17 +133,20 @@ def main(argv: list[str] | None = None) -> int:
             continue
         recorded = m.get("killed_by")
         verdict = ("SURVIVED" if kill.killed_by is None else f"killed by {kill.killed_by}")
+        if kill.killed_by is None and m.get("equivalent"):
+            verdict += " (held equivalent: see its note)"
         same = args.record or recorded == kill.killed_by
         print(f"{m['name']:<40} {verdict:<60} {kill.seconds:6.0f} s"
               + ("" if same else f"   (recorded: {recorded})"), flush=True)
-        if kill.killed_by is None or not same:
-            failures += 1
+        kills[m["name"]] = kill.killed_by
+        if (kill.killed_by is None) != bool(m.get("equivalent")) or not same:
+            failures += 1   # a survivor, or a mutant held equivalent that some check kills after all
         if args.record:
             m["killed_by"] = kill.killed_by
     if args.record:
         args.mutants.write_text(json.dumps(doc, indent=2) + "\n", encoding="utf-8")
-    survivors = sum(1 for m in chosen if m.get("killed_by") is None)
-    print(f"{len(chosen)} mutants, {len(chosen) - survivors} killed, {survivors} survived", flush=True)
+    survivors = sum(1 for k in kills.values() if k is None)
+    print(f"{len(kills)} mutants run, {len(kills) - survivors} killed, {survivors} survived", flush=True)
     return 1 if failures else 0
 
 

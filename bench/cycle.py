@@ -93,7 +93,7 @@ def run(n: int, seed: int, cycles: int, settings: Settings = Settings()) -> Run:
     events: list[Event] = []
     searches: list[float] = []
     waiting = 0.0
-    worker = ContourGeometry(scenario.workspace, {m.id: m for m in scenario.modules}, scenario.profile)
+    worker = ContourGeometry.of(scenario)
 
     def feed(now: float) -> None:
         for _ in range(BACKLOG * n - len(engine.requests)):

@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import heapq
 from bisect import bisect_left, bisect_right
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 from tether.model.errors import InternalError
@@ -105,46 +105,10 @@ class Contour:
                 best = min(best, self._on_piece(p, u), self._on_piece(p, v))
         return best
 
-    def minimum_from(self, x0: float) -> Callable[[float], float]:
-        """x1 -> minimum(x0, x1), each in O(log n) after O(n log n) once: the
-        minima from x0 to every breakpoint on either side, accumulated."""
-        xs, lo_j, hi_j = self.xs, bisect_right(self.xs, x0) - 1, bisect_left(self.xs, x0)
-        right, acc, prev = [], float("inf"), x0      # right[k]: minimum(x0, xs[hi_j + k])
-        for j in range(hi_j, len(xs)):
-            acc, prev = min(acc, self.minimum(prev, xs[j])), xs[j]
-            right.append(acc)
-        left, acc, prev = [], float("inf"), x0       # left[k]: minimum(xs[lo_j - k], x0)
-        for j in range(lo_j, -1, -1):
-            acc, prev = min(acc, self.minimum(xs[j], prev)), xs[j]
-            left.append(acc)
-
-        def m(x1: float) -> float:
-            if x1 >= x0:
-                k = bisect_right(xs, x1) - 1          # last breakpoint <= x1
-                return self.minimum(x0, x1) if k < hi_j else min(right[k - hi_j], self.minimum(xs[k], x1))
-            k = bisect_left(xs, x1)                   # first breakpoint >= x1
-            return self.minimum(x1, x0) if k > lo_j else min(left[lo_j - k], self.minimum(x1, xs[k]))
-        return m
-
-    def reach(self, x0: float, floor: float) -> tuple[float, float]:
-        """The breakpoints nearest x0 on either side past which the minimum of
-        f from x0 is below ``floor`` (the domain's ends if it never is): for
-        every x1 outside them, minimum(x0, x1) < floor."""
-        xs = self.xs
-        lo, hi = xs[0], xs[-1]
-        acc, prev = float("inf"), x0
-        for j in range(bisect_left(xs, x0), len(xs)):
-            acc, prev = min(acc, self.minimum(prev, xs[j])), xs[j]
-            if acc < floor:
-                hi = xs[j]
-                break
-        acc, prev = float("inf"), x0
-        for j in range(bisect_right(xs, x0) - 1, -1, -1):
-            acc, prev = min(acc, self.minimum(xs[j], prev)), xs[j]
-            if acc < floor:
-                lo = xs[j]
-                break
-        return lo, hi
+    def minimum_from(self, x0: float) -> RunningMinimum:
+        """x1 -> minimum(x0, x1), each in O(log n) after O(n log n) once (see
+        :class:`RunningMinimum`)."""
+        return RunningMinimum(self, x0)
 
     def segment_free(self, p: tuple[float, float], q: tuple[float, float]) -> bool:
         """True when the straight motion of the centre from p to q stays under f."""
@@ -173,6 +137,45 @@ class Contour:
         if len(points) == 1:
             return points[0][1] <= self.value_at(points[0][0]) + LENGTH
         return all(self.segment_free(points[i], points[i + 1]) for i in range(len(points) - 1))
+
+
+class RunningMinimum:
+    """The minimum of a contour from x0 to any x1: the minima from x0 to
+    every breakpoint on either side, accumulated once; a call costs O(log n)."""
+
+    __slots__ = ("f", "x0", "lo_j", "hi_j", "right", "left")
+
+    def __init__(self, f: Contour, x0: float) -> None:
+        xs = f.xs
+        self.f, self.x0 = f, x0
+        self.lo_j, self.hi_j = bisect_right(xs, x0) - 1, bisect_left(xs, x0)
+        self.right: list[float] = []     # right[k]: minimum(x0, xs[hi_j + k])
+        acc, prev = float("inf"), x0
+        for j in range(self.hi_j, len(xs)):
+            acc, prev = min(acc, f.minimum(prev, xs[j])), xs[j]
+            self.right.append(acc)
+        self.left: list[float] = []      # left[k]: minimum(xs[lo_j - k], x0)
+        acc, prev = float("inf"), x0
+        for j in range(self.lo_j, -1, -1):
+            acc, prev = min(acc, f.minimum(xs[j], prev)), xs[j]
+            self.left.append(acc)
+
+    def __call__(self, x1: float) -> float:
+        f, x0, xs = self.f, self.x0, self.f.xs
+        if x1 >= x0:
+            k = bisect_right(xs, x1) - 1          # last breakpoint <= x1
+            return f.minimum(x0, x1) if k < self.hi_j else min(self.right[k - self.hi_j], f.minimum(xs[k], x1))
+        k = bisect_left(xs, x1)                   # first breakpoint >= x1
+        return f.minimum(x1, x0) if k > self.lo_j else min(self.left[self.lo_j - k], f.minimum(x1, xs[k]))
+
+    def reach(self, floor: float) -> tuple[float, float]:
+        """The breakpoints nearest x0 on either side past which the minimum
+        from x0 is below ``floor`` (the domain's ends if it never is): for
+        every x1 outside them, minimum(x0, x1) < floor."""
+        xs = self.f.xs
+        hi = next((xs[self.hi_j + k] for k, m in enumerate(self.right) if m < floor), xs[-1])
+        lo = next((xs[self.lo_j - k] for k, m in enumerate(self.left) if m < floor), xs[0])
+        return lo, hi
 
 
 # --- building ---------------------------------------------------------------

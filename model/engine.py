@@ -34,7 +34,7 @@ from tether.model.errors import TetherError
 from tether.model.events import Cancel, Event, Quiesce, Reject
 from tether.model.geometry import ContourGeometry, Geometry
 from tether.model.policy import CONTENTION_WEIGHT, PATIENCE, WINDOW, advance, behind, retired, startable
-from tether.model.search import Found, Search, answered, asking, searches, wanted
+from tether.model.search import Found, Search, answered, asking, search, searches, wanted
 from tether.model.scheduler import (Commitment, Execute, RequestRecord, State, Step, cancel_request, commit_move,
                                     complete_move, initial_state, leave_process, reject_request, retire, start_move,
                                     submit_request)
@@ -87,8 +87,7 @@ class Engine:
     def __init__(self, scenario: Scenario, settings: Settings = Settings(),
                  geometry: Geometry | None = None) -> None:
         self.settings = settings
-        self.geometry = geometry or ContourGeometry(scenario.workspace, {m.id: m for m in scenario.modules},
-                                                    scenario.profile)
+        self.geometry = geometry or ContourGeometry.of(scenario)
         self.state: State = initial_state(scenario)
         self.memo: dict = {}
 
@@ -162,6 +161,13 @@ class Engine:
     def answer(self, found: Found) -> bool:
         """A search's answer; the next cycle uses it. False: no longer wanted."""
         return answered(self.memo, self.state, found)
+
+    def answer_searches(self, geometry: Geometry | None = None) -> int:
+        """Run every search asked for and still wanted, here and now, and hand
+        the answers back (an offline driver's way: the daemon runs them on
+        its worker); how many were kept."""
+        geo = geometry or self.geometry
+        return sum(self.answer(search(job, geo)) for job in self.searches() if self.wanted(job))
 
     # --- decisions made elsewhere ------------------------------------------------------
     # A recorded run (another implementation's trace, the daemon's journal

@@ -76,6 +76,11 @@ class ContourGeometry:
     _shadows: dict = field(default_factory=dict, repr=False, compare=False)  # (module, place) -> shadow
     _reaches: dict = field(default_factory=dict, repr=False, compare=False)  # (planner, module, place) -> reach()
 
+    @classmethod
+    def of(cls, scenario) -> ContourGeometry:
+        """The geometry of a scenario's world (its memos empty)."""
+        return cls(scenario.workspace, {m.id: m for m in scenario.modules}, scenario.profile)
+
     def _view(self, module: str, placements: Placements, extra: Sequence[tuple[str, Sweep]] = ()) -> View:
         key = _key(module, placements, extra)
         memo = self._memo
@@ -209,7 +214,7 @@ class ContourGeometry:
         floor = v.ymin - LENGTH
         # No place past where the fixed contour first drops 2 LENGTH under
         # the lowest centre is eligible: only the candidates inside are costed.
-        span = v.contour.reach(s[0], floor - 2 * LENGTH)
+        span = low.reach(floor - 2 * LENGTH)
         for world in (placements, fixed):
             for cost, place in self._costed_places(module, at, world, clear, span):
                 m = low(v.centre(place)[0])

@@ -105,13 +105,27 @@ def find_commitment(state: State, geo: Geometry, rid: str, now: float, memo: dic
     if not fresh:
         return None
     book.fresh += 1
-    scope = Scope() if isinstance(geo, ContourGeometry) else None
-    result = _find(state, geo.scoped(scope) if scope is not None else geo, rid, now, cascade=not defer)
+    result, scope = _find_scoped(state, geo, rid, now, cascade=not defer)
     if isinstance(result, Blocked) and result.searching:
         book.ask(Search(rid, e.seq, state, now))
-    if result.step == 3 if isinstance(result, Commitment) else result.static:
-        book.put(state, e, result, None if scope is None or scope.whole else scope)
+    if _keepable(result):
+        book.put(state, e, result, scope)
     return result
+
+
+def _find_scoped(state: State, geo: Geometry, rid: str, now: float,
+                 cascade: bool = True) -> tuple[Commitment | Blocked, Scope | None]:
+    """_find, with what its answer depends on (None: every module, or a
+    geometry that notes nothing)."""
+    scope = Scope() if isinstance(geo, ContourGeometry) else None
+    result = _find(state, geo.scoped(scope) if scope is not None else geo, rid, now, cascade)
+    return result, None if scope is None or scope.whole else scope
+
+
+def _keepable(result: Commitment | Blocked) -> bool:
+    """An answer found in the STATIC world alone (no time in it): a
+    displacement cascade, or a static refusal."""
+    return result.step == 3 if isinstance(result, Commitment) else result.static
 
 
 def asked_afresh(memo: dict) -> int:
@@ -125,9 +139,7 @@ def search(job: Search, geo: Geometry) -> Found:
     in the job's state, with what it depends on. Pure: it reads the job and
     ``geo`` only (give each thread a geometry of its own: its memo is not
     shared)."""
-    scope = Scope() if isinstance(geo, ContourGeometry) else None
-    result = _find(job.state, geo.scoped(scope) if scope is not None else geo, job.rid, job.now)
-    return Found(job, result, None if scope is None or scope.whole else scope)
+    return Found(job, *_find_scoped(job.state, geo, job.rid, job.now))
 
 
 def searches(memo: dict) -> list[Search]:
@@ -158,8 +170,7 @@ def answered(memo: dict, state: State, found: Found) -> bool:
     book = memo[_ANSWERS]
     del book.out[job.rid]
     e = state.requests.get(job.rid)
-    if e is None or e.seq != job.seq or not (found.result.step == 3 if isinstance(found.result, Commitment)
-                                             else found.result.static):
+    if e is None or e.seq != job.seq or not _keepable(found.result):
         return False
     book.put(job.state, e, found.result, found.scope)
     return True

@@ -23,7 +23,7 @@ from tether.model.world import Scenario
 def plan_answer(scenario: Scenario) -> dict:
     if not scenario.requests:
         raise ScenarioError("requests", [], "tether plan needs at least one request (it plans the first)")
-    geo = ContourGeometry(scenario.workspace, {m.id: m for m in scenario.modules}, scenario.profile)
+    geo = ContourGeometry.of(scenario)
     state = initial_state(scenario)
     step = submit_request(state, replace(scenario.requests[0], id=None), 0.0, geo.inside)
     entry = step.state.requests[step.events[0].request]

@@ -17,7 +17,6 @@ from tether.model.engine import Engine, Output, Settings
 from tether.model.errors import InternalError
 from tether.model.events import Event
 from tether.model.scheduler import RequestRecord, State
-from tether.model.search import search
 from tether.model.world import Scenario
 from tether.runtime.clock import ManualClock
 from tether.runtime.drivers.simulated import SimulatedController
@@ -72,10 +71,7 @@ def simulate(scenario: Scenario, settings: Settings = Settings()) -> Run:
         cycles += 1
         for cmd in out.commands:
             sim.execute(cmd.module, list(cmd.path), scenario.profile)
-        # Searches left to the driver (Settings.defer) are answered at once,
-        # here; the daemon runs them on a worker thread.
-        answered = sum(engine.answer(search(job, engine.geometry)) for job in engine.searches()
-                       if engine.wanted(job))
+        answered = engine.answer_searches()   # left to the driver (Settings.defer): answered at once, here
         nxt = engine.wake(now)
         if nxt is None or answered:
             if not out.events and not out.commands and not answered:

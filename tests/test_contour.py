@@ -247,13 +247,13 @@ def test_running_minimum_from_a_point_equals_minimum(cs, data):
 @settings(max_examples=300, deadline=None)
 @given(st.lists(contours(), min_size=1, max_size=4), st.data())
 def test_reach_bounds_where_the_minimum_stays_above_a_floor(cs, data):
-    """Contour.reach(x0, floor): outside the stretch it gives, the minimum
+    """minimum_from(x0).reach(floor): outside the stretch it gives, the minimum
     from x0 is below the floor (displacement prunes its candidates by it)."""
     f = envelope(cs)
     xs = sample_xs(f)
     x0 = data.draw(st.sampled_from(xs))
     floor = data.draw(st.sampled_from(sorted(set(f.pv)) + [min(f.pv) - 1.0, max(f.pv) + 1.0]))
-    lo, hi = f.reach(x0, floor)
+    lo, hi = f.minimum_from(x0).reach(floor)
     assert lo <= x0 <= hi
     for x1 in xs:
         if x1 < lo or x1 > hi:

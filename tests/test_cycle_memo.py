@@ -153,7 +153,7 @@ def test_the_comparison_finds_a_memo_that_ignores_what_changed(monkeypatch):
 def _trial_world(seed: int):
     rng = random.Random(seed)
     sc = load_scenario(json.loads(json.dumps(cell(rng.choice((6, 10, 16)), seed, moving_share=0.0))))
-    geo = ContourGeometry(sc.workspace, {m.id: m for m in sc.modules}, sc.profile)
+    geo = ContourGeometry.of(sc)
     where = {m.id: Stand(m.at) for m in sc.modules}
     return rng, sc, geo, where
 

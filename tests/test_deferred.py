@@ -74,8 +74,7 @@ def late_answers(n: int, seed: int, cycles: int, settings: Settings = REALTIME) 
     fresh search's. The first difference, or None."""
     sc = load_scenario(json.loads(json.dumps(cell(n, seed, moving_share=0.4))))
     engine = Engine(sc, settings)
-    worker = ContourGeometry(sc.workspace, {m.id: m for m in sc.modules}, sc.profile)
-    fresh = ContourGeometry(sc.workspace, {m.id: m for m in sc.modules}, sc.profile)
+    worker, fresh = ContourGeometry.of(sc), ContourGeometry.of(sc)
     rng = random.Random(seed)
     clock = ManualClock()
     sim = SimulatedController({m.id: m.at for m in sc.modules}, clock)
@@ -160,8 +159,7 @@ def test_every_module_gets_its_turn_under_the_budget():
         out = engine.cycle(now)
         for cmd in out.commands:
             sim.execute(cmd.module, list(cmd.path), sc.profile, start=now)
-        for job in engine.searches():
-            engine.answer(search(job, engine.geometry))
+        engine.answer_searches()
         if len(done) == len(sc.modules):
             break
         clock.advance(TICK)

@@ -4,6 +4,7 @@ positions the kinematics give, sampled densely over time."""
 
 from __future__ import annotations
 
+import json
 import math
 
 import pytest
@@ -15,8 +16,11 @@ from hypothesis.stateful import RuleBasedStateMachine, initialize, invariant, pr
 from tether.model.attributes import Attribute
 from tether.model.engine import Engine, EngineError
 from tether.model.kinematics import Profile, position_at
-from tether.model.scenario import first_overlap
+from tether.model.policy import PATIENCE
+from tether.model.scenario import first_overlap, load_scenario
 from tether.model.scheduler import ModuleState, State, Status, leave_process
+from tether.model.search import find_commitment
+from tether.runtime.cells import demo_world
 from tether.model.tolerance import boxes_collide
 from tether.model.world import Edge, Module, Request, Scenario, Workspace
 from tether.model.replay import validate
@@ -354,17 +358,18 @@ def test_the_engine_refuses_impossible_completions():
     assert engine.wake(0.0) == engine.state.moves["v1"].predicted_finish
 
 
+def _demo() -> Scenario:
+    """The demo cell (runtime/cells.py), read as a scenario file is."""
+    return load_scenario(json.loads(json.dumps(demo_world())))
+
+
 def test_the_commit_guard_refuses_a_cascade_that_displaces_anothers_module():
     """CommitMove's guard on its own (a trace replayed, a commitment handed
     in): the cascade that serves m1 by displacing m2 is committed while m2
     is idle and nobody's, and refused, naming the owner, once p1 owns m2.
     The search would never offer it then; the guard must not rely on that
     (found by make model-mutants: nothing else exercised this clause)."""
-    import json
-    from tether.model.scenario import load_scenario
-    from tether.model.search import find_commitment
-    from tether.runtime.cells import demo_world
-    sc = load_scenario(json.loads(json.dumps(demo_world())))
+    sc = _demo()
     place = (850.0, 210.0)
 
     def after_m2_moves(attributes) -> tuple[Engine, float]:
@@ -394,11 +399,7 @@ def test_a_move_in_progress_sweeps_only_what_is_left_of_its_path():
     wait (step 2), by 80% of m2's motion it starts at once (step 1), and the
     cycle then starts it (found by make model-mutants: sweeping the whole
     path of a moving module, always safe, was noticed by no check)."""
-    import json
-    from tether.model.scenario import load_scenario
-    from tether.model.search import find_commitment
-    from tether.runtime.cells import demo_world
-    sc = load_scenario(json.loads(json.dumps(demo_world())))
+    sc = _demo()
     e = Engine(sc)
     e.submit(Request("p1", "m2", (690.0, 300.0), ()), 0.0)
     [cmd] = e.cycle(0.0).commands
@@ -417,11 +418,7 @@ def test_an_oldest_request_passed_over_patience_times_is_served_next():
     most PATIENCE times, then served (found by make model-mutants: without
     ageing no check noticed the far request waiting as long as near ones
     kept coming)."""
-    import json
-    from tether.model.policy import PATIENCE
-    from tether.model.scenario import load_scenario
-    from tether.runtime.cells import demo_world
-    sc = load_scenario(json.loads(json.dumps(demo_world())))
+    sc = _demo()
     e = Engine(sc)
     far = e.submit(Request("p1", "m1", (350.0, 600.0), ()), 0.0).events[0].request
     near = [(360.0, 160.0), (340.0, 150.0)]

@@ -188,8 +188,7 @@ class Daemon:
         engine.settings = REALTIME                  # decisions from here on: a bounded cycle, searches off the loop
         self.searching = asyncio.Event()            # the engine has asked for searches
         self.nudged = asyncio.Event()               # a request waits for a cycle to decide it: run one now
-        self.pool: ThreadPoolExecutor | None = None   # the search worker, started by search()
-        self.search_geometry = ContourGeometry(world.workspace, {m.id: m for m in world.modules}, world.profile)
+        self.search_geometry = ContourGeometry.of(world)   # the worker's own: a geometry's memo is not shared
         self.lease = lease
         self.perf = perf
         self.lock = asyncio.Lock()                  # one step at a time: the engine and the controller's conversation
@@ -496,7 +495,7 @@ class Daemon:
         newer world) is skipped; each answer is followed by a cycle that can
         use it."""
         loop = asyncio.get_running_loop()
-        self.pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="tether-search")
+        pool = ThreadPoolExecutor(max_workers=1, thread_name_prefix="tether-search")
         try:
             while True:
                 await self.searching.wait()
@@ -505,12 +504,12 @@ class Daemon:
                     if not self.engine.wanted(job):
                         continue
                     began = self.perf()
-                    found = await loop.run_in_executor(self.pool, search, job, self.search_geometry)
+                    found = await loop.run_in_executor(pool, search, job, self.search_geometry)
                     self.stats.searches.append(self.perf() - began)
                     if self.engine.answer(found):
                         await self.cycle()
         finally:
-            self.pool.shutdown(wait=True, cancel_futures=True)   # a search under way ends in milliseconds
+            pool.shutdown(wait=True, cancel_futures=True)   # a search under way ends in milliseconds
 
     def _settle(self, report: Report) -> float:
         """The motions that ended, to the engine, each at its kinematic time;

@@ -52,11 +52,12 @@ async def control_loop(daemon: Daemon, stop: asyncio.Event, tick: float = TICK) 
             deadline = min(deadline, loop.time() + max(0.0, daemon.wanted - daemon.clock.now()))
         try:   # until the tick, or sooner when a request waits to be decided
             await asyncio.wait_for(daemon.nudged.wait(), max(0.0, deadline - loop.time()))
+            ticked = False
         except TimeoutError:
-            woke = loop.time()
+            ticked = True
+        woke = loop.time()
+        if ticked:   # a tick's lateness; a nudge has none
             daemon.stats.lateness.append(max(0.0, woke - deadline))
-        else:
-            woke = loop.time()
         daemon.nudged.clear()
         await daemon.cycle()
         while nxt <= woke:

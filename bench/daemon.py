@@ -391,6 +391,7 @@ def report_n(n: int, doc: dict, lat: dict, st: dict, took: float, rss: float, me
     for key, name in (("acknowledge_time", "the daemon's own part of an acknowledgement"),
                       ("tick_lateness", "tick lateness"), ("decision_time", "decision time (engine, per step)"),
                       ("step_time", "step time (controller, engine, journal)"),
+                      ("monitor_time", "the monitor's look (a turn of its own)"),
                       ("search_time", "displacement searches (worker thread)"),
                       ("gc_pauses", "garbage-collector pauses")):
         v = s.get(key)

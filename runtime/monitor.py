@@ -55,10 +55,21 @@ def shadow(body: Body, at: tuple[float, float], width: float, height: float, cle
 
 
 def collisions(bodies: Mapping[str, Body], positions: Mapping[str, tuple[float, float]], width: float,
-               height: float, clearance: float) -> list[tuple[str, str]]:
+               height: float, clearance: float, memo: dict | None = None) -> list[tuple[str, str]]:
     """The pairs of modules whose shadows overlap at these positions (the
-    daemon's check every tick, at the controller's reported positions)."""
-    boxes = [(mid, shadow(bodies[mid], positions[mid], width, height, clearance)) for mid in bodies]
+    daemon's check every tick, at the controller's reported positions).
+    ``memo`` (the caller's): each module's last shadow, by where it stood;
+    most modules stand still from one tick to the next."""
+    if memo is None:
+        boxes = [(mid, shadow(bodies[mid], positions[mid], width, height, clearance)) for mid in bodies]
+    else:
+        boxes = []
+        for mid in bodies:
+            at = positions[mid]
+            seen = memo.get(mid)
+            if seen is None or seen[0] != at:
+                seen = memo[mid] = (at, shadow(bodies[mid], at, width, height, clearance))
+            boxes.append((mid, seen[1]))
     # Sweep and prune: in order of left edges, a box is compared only with
     # those whose left edge comes before its right edge by more than the
     # tolerance (a later one cannot overlap it by more, in floating point

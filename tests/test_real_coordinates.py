@@ -185,6 +185,13 @@ def test_the_monitors_sweep_finds_the_pairs_all_pairs_find(data):
     boxes = [(mid, shadow(bodies[mid], positions[mid], width, height, 2.0)) for mid in bodies]
     want = [(a, b) for i, (a, ra) in enumerate(boxes) for b, rb in boxes[i + 1:] if boxes_collide(ra, rb)]
     assert collisions(bodies, positions, width, height, 2.0) == want
+    # The daemon's memo of last shadows: a tick before, some modules stood
+    # elsewhere (or a hair away); this tick's answer must be the same.
+    memo: dict = {}
+    before = {mid: (p if data.draw(st.booleans()) else (p[0] + data.draw(st.sampled_from((1e-9, 5.0))), p[1]))
+              for mid, p in positions.items()}
+    collisions(bodies, before, width, height, 2.0, memo)
+    assert collisions(bodies, positions, width, height, 2.0, memo) == want
 
 
 def test_the_monitors_sweep_keeps_an_overlap_of_half_a_millimetre():

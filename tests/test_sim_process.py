@@ -248,13 +248,14 @@ def test_the_monitor_halts_on_overlapping_shadows_and_on_tracking(tmp_path):
     async def scenario():
         d = await InProcessDaemon.open(tmp_path / "data", _world())
         here = dict(d.report.positions)
-        assert d._check(d.report) is None
+        check = lambda r: d._check(r, d._expected(r))   # noqa: E731  (the tick's two halves)
+        assert check(d.report) is None
         touching = Report(d.report.t, {**here, "m2": (here["m1"][0] + 60.0, here["m1"][1])}, {}, ())
-        assert "shadows of m1 and m2 overlap" in d._check(touching)   # a square of 110 mm, 60 mm apart
+        assert "shadows of m1 and m2 overlap" in check(touching)   # a square of 110 mm, 60 mm apart
         off = Report(d.report.t, {**here, "m4": (here["m4"][0], here["m4"][1] - 2.5)}, {}, ())
-        assert "m4 is 2.50 mm from where" in d._check(off)
+        assert "m4 is 2.50 mm from where" in check(off)
         near = Report(d.report.t, {**here, "m4": (here["m4"][0], here["m4"][1] - 1.5)}, {}, ())
-        assert d._check(near) is None                                  # within the tracking limit
+        assert check(near) is None                                  # within the tracking limit
         await d.close()
     asyncio.run(scenario())
 

@@ -30,7 +30,10 @@ happened and carries out what it decides.
   verdict, so its step runs the cycle before answering.
 - **The monitor** checks the report of every tick's step, sharing no code
   with the contour kernel: no two shadows overlap at the controller's positions, and every
-  module is where its recorded motion says (tracking). On a violation the
+  module is where its recorded motion says (tracking). Where the record
+  puts each module is read in the step; the comparison follows in a turn
+  of the loop of its own, so that a request arriving meanwhile waits for
+  half a tick's work, not all of it. On a violation the
   daemon *halts*: every module stopped, a ``Halt`` event journaled, new
   moves refused (409), the incident reported in ``/v1/state``.
 - **The journal** holds the trace and the records; a request is
@@ -151,6 +154,7 @@ class Stats:
         self.gc_pauses: deque[float] = deque(maxlen=keep)   # collections while serving (gc.callbacks)
         self.searches: deque[float] = deque(maxlen=keep)    # displacement searches on the worker thread
         self.acks: deque[float] = deque(maxlen=keep)        # POST /v1/moves: request read to answer made
+        self.checks: deque[float] = deque(maxlen=keep)      # the monitor's comparison, a turn of its own per tick
         self.gc = [{"generation": g, "count": 0, "max_ms": 0.0, "total_ms": 0.0, "collected": 0} for g in range(3)]
         self.cycles = 0
 
@@ -174,7 +178,8 @@ class Stats:
         return {"cycles": self.cycles, "tick_lateness": self._summary(self.lateness),
                 "decision_time": self._summary(self.decisions), "step_time": self._summary(self.steps),
                 "gc_pauses": self._summary(self.gc_pauses), "gc_by_generation": self.gc,
-                "search_time": self._summary(self.searches), "acknowledge_time": self._summary(self.acks)}
+                "search_time": self._summary(self.searches), "acknowledge_time": self._summary(self.acks),
+                "monitor_time": self._summary(self.checks)}
 
 
 class Daemon:
@@ -203,6 +208,7 @@ class Daemon:
         self.sent: set[str] = set()                 # moves whose paths the controller has
         self.now = 0.0                              # the last step's instant: the trace's time never goes back
         self.report: Report | None = None           # the controller's last report
+        self.shadows: dict = {}                     # the monitor's memo: each module's last shadow
         self.bodies = {m["id"]: Body(tuple(m["size"]), m["cable"], tuple(m.get("tool", [0.0, 0.0])))
                        for m in world_doc["modules"]}
         ws = world_doc["workspace"]
@@ -459,7 +465,7 @@ class Daemon:
                 report = await self.driver.sync()
             except ControllerError as lost:
                 hit = f"the controller does not answer: {lost}"
-                result, out, written = None, None, None
+                result, out, written, expected = None, None, None, None
             else:
                 now = self._settle(report)
                 thought = self.perf()
@@ -477,13 +483,23 @@ class Daemon:
                 self.stats.cycles += 1
                 # The monitor looks on every tick (100 Hz): a step for an
                 # arrival, between two ticks, leaves it to the next one, so
-                # that an acknowledgement does not wait for it.
-                hit = self._check(report) if arrival is None else None
+                # that an acknowledgement does not wait for it. Where the
+                # engine puts every module is read here, with the report;
+                # the comparison is a turn of the loop of its own (below),
+                # so that a request that came meanwhile is not kept waiting
+                # behind the whole of the tick.
+                expected = self._expected(report) if arrival is None else None
+                hit = None
                 self.stats.steps.append(self.perf() - began)
         if out is not None:
             if written is not None:
                 await written   # committed before anyone is told or anything moves
             await self._send(out.commands, now)
+        if hit is None and expected is not None:
+            await asyncio.sleep(0)
+            began = self.perf()
+            hit = self._check(report, expected)
+            self.stats.checks.append(self.perf() - began)
         if hit is not None:
             await self.halt(hit)
         return result
@@ -542,16 +558,20 @@ class Daemon:
                 return
         await self.halt(refusal)
 
-    def _check(self, report: Report) -> str | None:
+    def _expected(self, report: Report) -> dict:
+        """Where the engine's record puts each module at the report's instant
+        (a module whose path is not sent yet: not tracked)."""
+        st = self.engine.state
+        return {mid: st.position(mid, report.t) for mid in st.modules
+                if (mv := self._running(mid)) is None or mv.id in self.sent}
+
+    def _check(self, report: Report, expected: dict) -> str | None:
         """The independent monitor on the controller's report: shadows, then tracking."""
         width, height, clearance = self.platen
-        hits = collisions(self.bodies, report.positions, width, height, clearance)
+        hits = collisions(self.bodies, report.positions, width, height, clearance, self.shadows)
         if hits:
             a, b = hits[0]
             return f"the shadows of {a} and {b} overlap at t={report.t:.3f}"
-        st = self.engine.state
-        expected = {mid: st.position(mid, report.t) for mid in st.modules
-                    if (mv := self._running(mid)) is None or mv.id in self.sent}   # a path not sent yet: not tracked
         off = tracking_errors(expected, report.positions, TRACKING)
         if off:
             mid, err = off[0]

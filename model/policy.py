@@ -232,7 +232,7 @@ def apply(state: State, action: Action, now: float, geo: Geometry) -> Step:
 def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo: dict | None = None,
             choose: Callable[[list[tuple[RequestRecord, Commitment]]], int] | None = None, window: int = WINDOW,
             patience: int = PATIENCE, weight: float = CONTENTION_WEIGHT, defer: bool = False,
-            budget: int | None = None) -> Step:
+            budget: int | None = None, observe: Callable[[str, Step], None] | None = None) -> Step:
     """Take enabled actions by the policy until none is left (one control cycle).
 
     ``memo``: the caller's dict, kept across cycles, for find_commitment's
@@ -253,7 +253,9 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
     (:func:`behind` says so, as it does after a commit), and the next cycle
     begins with it, so every module gets its turn however busy the others
     are. A cycle so costs a bounded amount whatever the backlog, and what it
-    leaves is done one tick later."""
+    leaves is done one tick later. ``observe`` (for the conformance
+    check): called with each action's name and step as it is taken, so that
+    every action of the deployed policy can be checked against the spec."""
     events: list[Event] = []
     commands: list[Execute] = []
     clashes = memo.setdefault(_CLASHES, Clashes()) if memo is not None else Clashes()
@@ -269,16 +271,19 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         memo.pop(_MORE, None)
     committed = False
 
-    def take(step: Step) -> State:
+    def take(name: str, step: Step) -> State:
         if not step.enabled:   # the policy chose only enabled actions: a bug if not
             raise InternalError(f"the policy took an action that is not enabled: {step.why}")
+        if observe is not None:
+            observe(name, step)
         events.extend(step.events)
         commands.extend(step.commands)
         return step.state
 
     for _ in range(limit):
         if state.inbox:
-            state = take(apply(state, judge(state, geo, state.inbox[0], now), now, geo))
+            verdict = judge(state, geo, state.inbox[0], now)
+            state = take(verdict.name, apply(state, verdict, now, geo))
             continue
         ahead = sorted((mv for mv in state.moves.values() if mv.started is None and mv.id not in held),
                        key=lambda mv: (-mv.precedence, mv.rank))
@@ -289,7 +294,7 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
                 break
             held.add(mv.id)
         if first is not None:
-            state = take(start_move(state, first, True, now))
+            state = take("StartMove", start_move(state, first, True, now))
             continue
         if committed and limit_at is not None:   # the budget's one commit is made: the next is the next cycle's
             memo[_MORE] = True
@@ -307,7 +312,7 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         oldest = options[e.module][0][0]
         if oldest.id != e.id:
             state = passed_over(state, oldest.id)
-        state = take(commit_move(state, e.id, c, now, geo))
+        state = take("CommitMove", commit_move(state, e.id, c, now, geo))
         committed = True
     return Step(state, tuple(events), tuple(commands))
 

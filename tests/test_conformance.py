@@ -14,6 +14,7 @@ from hypothesis import HealthCheck, settings
 from hypothesis import strategies as st
 from hypothesis.stateful import RuleBasedStateMachine, rule
 
+import tether.model.engine as engine
 import tether.model.search as search
 import tether.model.policy as policy
 import tether.model.scheduler as scheduler
@@ -65,6 +66,20 @@ def test_a_broken_model_is_caught_with_a_readable_diff(mc2, monkeypatch):
     text = "\n".join(report.problems)
     assert "the model takes StartMove -> a state TLC does not have" in text
     assert "moveStarted: before" in text
+
+
+def test_a_model_that_never_notifies_is_caught(mc2, monkeypatch):
+    # The spec's notified is what the model's Notify events say was sent,
+    # not derived from "done with notify": a completion that sends none differs.
+    from tether.model.events import Notify
+
+    def silent(*args, **kw):
+        step = scheduler.complete_move(*args, **kw)
+        return dataclasses.replace(step, events=tuple(e for e in step.events if not isinstance(e, Notify)))
+    monkeypatch.setattr(C, "complete_move", silent)
+    report = C.check(mc2, "MC2", limit=3)
+    assert not report.ok
+    assert "notified: before" in "\n".join(report.problems)
 
 
 @pytest.fixture(scope="module")
@@ -164,3 +179,29 @@ def test_random_model_runs_stay_on_tlc_edges(mc2):
     ModelWalk.TestCase.settings = settings(max_examples=60, stateful_step_count=30, deadline=None,
                                            suppress_health_check=[HealthCheck.too_slow])
     ModelWalk.TestCase("runTest").runTest()
+
+
+@pytest.mark.parametrize("settings", [pytest.param(engine.Settings(), id="offline"),
+                                      pytest.param(engine.REALTIME, id="realtime")])
+def test_the_deployed_policy_takes_only_tlc_edges(mc2, mcedge, settings):
+    # Not every enabled action: the policy's own choices, with its memo kept
+    # across cycles (and with the daemon's settings, searches left to be
+    # answered late); each action it takes must be an edge of the graph.
+    for graph in (mc2, mcedge):
+        _, took = C.policy_runs(graph, settings, runs=60, depth=30, seed=3)
+        assert took.get("CommitMove", 0) > 0 and took.get("StartMove", 0) > 0, took
+    assert took.get("cascade", 0) > 0, took   # MCEdge: commits that displace a module, found by the policy
+
+
+@pytest.mark.parametrize("name", ["MCPrec", "MCOwnDisplace"])
+def test_precedence_and_owned_modules_every_state_every_edge(name):
+    # MCPrec exercises the precedence clause of IN_PROGRESS (a later move
+    # that parks on a committed move's way waits for it), MCOwnDisplace an
+    # owned module in another's way: each rule's mutant of the model is
+    # caught here, every state and edge and the deployed policy's runs.
+    graph = C.explore(name, progress=None)
+    report = C.check(graph, name)
+    assert report.ok, "\n".join(report.problems)
+    assert report.matched == report.edges > 0
+    for settings in (engine.Settings(), engine.REALTIME):
+        C.policy_runs(graph, settings, runs=60, depth=30, seed=3)

@@ -12,6 +12,12 @@ every reachable state and dumps the graph (``-dump dot,actionlabels -fp
    a motion finishing) — mapped through the abstraction;
 3. the set of (action, successor) pairs must equal TLC's edges out of s.
 
+Then random runs of the model from TLC's initial state: every step must
+be an edge of the graph, first with every enabled action a candidate
+(:func:`random_runs`), then with the scheduler's steps taken by the
+deployed policy itself, offline and the daemon's settings, memo and all
+(:func:`policy_runs`).
+
 :func:`abstract` is the one abstraction function, used here and by the
 tests that drive the model through random runs.
 """
@@ -27,18 +33,20 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from tether.model.attributes import Attribute, parse_attributes
+from tether.model.attributes import parse_attributes
+from tether.model.events import Commit, Notify
 from tether.verify.grid import Grid, GridGeometry
 from tether.model.kinematics import Profile
-from tether.model.policy import apply, enabled_actions
-from tether.model.scheduler import (RequestRecord, Move, State, Status, ModuleRecord, cancel_request, complete_move, leave_process,
-                                    ownership_order,
-                                    submit_request)
+from tether.model.engine import REALTIME, Settings
+from tether.model.policy import advance, apply, enabled_actions
+from tether.model.search import answered, search, searches, wanted
+from tether.model.scheduler import (ModuleRecord, Move, RequestRecord, State, Status, Step, cancel_request,
+                                    complete_move, leave_process, ownership_order, submit_request)
 from tether.model.world import Request
 from tether.model.errors import TetherError
 from tether.verify import spec_dir, tlc
 
-CONFIGURATIONS = ("MC2", "MC3", "MCEdge", "MCOwn", "MCLeave")
+CONFIGURATIONS = ("MC2", "MC3", "MCEdge", "MCOwn", "MCLeave", "MCPrec", "MCOwnDisplace")
 PROFILE = Profile.from_pairs([[1.0, 1.0]])   # times are irrelevant on the grid
 
 
@@ -294,13 +302,16 @@ def concretize(s: dict, setting: Setting) -> State:
                  next_move=len(moves) + 1, inbox=tuple(inbox), left=frozenset(s["processLeft"]))
 
 
-def abstract(state: State, setting: Setting) -> tuple:
-    """The abstraction function: a model state -> the spec's variables (canonical, hashable)."""
+def abstract(state: State, setting: Setting, notified: frozenset[str]) -> tuple:
+    """The abstraction function: a model state, with the requests whose
+    processes the model has notified so far (its Notify events: the spec's
+    ``notified`` is what was sent, which no model state records), -> the
+    spec's variables (canonical, hashable)."""
     mods = [str(k) for k in setting.modules]
     def move(mid):
         u = state.modules[mid]
         return state.moves[u.move] if u.move else None
-    req_state, notified = [], set()
+    req_state = []
     for rid in sorted(setting.requests):
         e = state.requests.get(rid)
         if e is None:
@@ -311,8 +322,6 @@ def abstract(state: State, setting: Setting) -> tuple:
             st = "committed"
         else:
             st = e.status.value
-            if e.status is Status.DONE and e.has(Attribute.NOTIFY):
-                notified.add(rid)
         req_state.append((rid, st))
     return (
         ("modulePos", tuple(tuple(int(c) for c in state.modules[m].at) for m in mods)),
@@ -356,33 +365,44 @@ def canonical(s: dict) -> tuple:
 
 # --- successors -------------------------------------------------------------------
 
-def successors(state: State, setting: Setting) -> list[tuple[str, State]]:
+def notified_by(step: Step, notified: frozenset[str]) -> frozenset[str]:
+    """``notified`` and the requests a step's Notify events name."""
+    sent = {ev.request for ev in step.events if isinstance(ev, Notify)}
+    return notified | sent if sent else notified
+
+
+def successors(state: State, setting: Setting,
+               notified: frozenset[str] = frozenset()) -> list[tuple[str, State, frozenset[str]]]:
     """Every step the model allows from state: the scheduler's enabled actions
-    with all their parameters, and the environment's."""
+    with all their parameters, and the environment's; each with its action's
+    name and the requests notified once it is taken."""
     geo = setting.geometry
     out = []
+
+    def took(name: str, step: Step) -> None:
+        out.append((name, step.state, notified_by(step, notified)))
     for action in enabled_actions(state, geo, 0.0):
         step = apply(state, action, 0.0, geo)
         assert step.enabled, (action, step.why)
-        out.append((action.name, step.state))
+        took(action.name, step)
     for rid, r in sorted(setting.requests.items()):
         if rid not in state.requests:
             req = Request(r["process"], str(r["module"]), tuple(r["dest"]), tuple(sorted(r["attrs"])), id=rid)
             step = submit_request(state, req, 0.0, geo.inside)
             if step.enabled:
-                out.append(("SubmitRequest", step.state))
+                took("SubmitRequest", step)
     for vid, mv in state.moves.items():
         if mv.started is not None:
-            out.append(("CompleteMove", complete_move(state, vid, 0.0).state))
+            took("CompleteMove", complete_move(state, vid, 0.0))
     for p in setting.processes:
         step = leave_process(state, p, 0.0)
         if step.enabled:
-            out.append(("LeaveProcess", step.state))
+            took("LeaveProcess", step)
     if setting.cancelling:
         for rid, e in sorted(state.requests.items()):
             step = cancel_request(state, rid, e.process, 0.0)
             if step.enabled:
-                out.append(("CancelRequest", step.state))
+                took("CancelRequest", step)
     return out
 
 
@@ -407,12 +427,13 @@ def check(graph: Graph, name: str = "", limit: int = 10, succ=successors) -> Rep
     edges = matched = 0
     for sid, s in graph.states.items():
         model_state = concretize(s, setting)
-        back = abstract(model_state, setting)
+        notified = frozenset(s["notified"])
+        back = abstract(model_state, setting, notified)
         if back != canon[sid]:
             problems.append(f"state {sid}: the abstraction of its concretization differs:\n" + _diff(canon[sid], back))
             continue
         want = {(a, canon[t]) for a, t in graph.edges.get(sid, ())}
-        got = {(a, abstract(n, setting)) for a, n in succ(model_state, setting)}
+        got = {(a, abstract(n, setting, nn)) for a, n, nn in succ(model_state, setting, notified)}
         edges += len(want)
         matched += len(want & got)
         if want != got:
@@ -456,17 +477,43 @@ class Walker:
         sid = self.graph.initial[0]
         self.sid = sid
         self.state = concretize(self.graph.states[sid], self.setting)
+        self.notified = frozenset(self.graph.states[sid]["notified"])
 
-    def options(self) -> list[tuple[str, State]]:
-        return successors(self.state, self.setting)
+    def options(self) -> list[tuple[str, State, frozenset[str]]]:
+        return successors(self.state, self.setting, self.notified)
 
-    def take(self, label: str, nxt: State) -> None:
-        target = self.by_canon.get(abstract(nxt, self.setting))
+    def take(self, label: str, nxt: State, notified: frozenset[str]) -> None:
+        seen = abstract(nxt, self.setting, notified)
+        target = self.by_canon.get(seen)
         if target is None or (label, target) not in self.graph.edges.get(self.sid, set()):
             raise ConformanceError(f"the model's {label} from TLC state {self.sid} is not an edge of TLC's graph:\n"
-                                   + _diff(canonical(self.graph.states[self.sid]), abstract(nxt, self.setting)))
+                                   + _diff(canonical(self.graph.states[self.sid]), seen))
         self.visited.add((self.sid, label, target))
-        self.sid, self.state = target, nxt
+        self.sid, self.state, self.notified = target, nxt, notified
+
+    def cycle(self, settings: Settings, memo: dict) -> list[str]:
+        """One control cycle of the deployed policy (policy.advance with the
+        engine's settings and its memo kept across cycles), every action it
+        takes checked to be an edge of TLC's graph; the actions' names (a
+        commit of more than one move also as "cascade")."""
+        s = settings
+        taken: list[tuple[str, Step]] = []
+        advance(self.state, self.setting.geometry, 0.0, memo=memo if s.memo else None, window=s.window,
+                patience=s.patience, weight=s.weight, defer=s.defer, budget=s.budget,
+                observe=lambda name, step: taken.append((name, step)))
+        names = []
+        for name, step in taken:
+            self.take(name, step.state, notified_by(step, self.notified))
+            names.append(name)
+            if sum(isinstance(ev, Commit) for ev in step.events) > 1:
+                names.append("cascade")
+        return names
+
+    def answer_searches(self, memo: dict) -> int:
+        """The searches a deferring cycle left, run and handed back (as the
+        daemon's worker does); how many were kept."""
+        geo = self.setting.geometry
+        return sum(answered(memo, self.state, search(job, geo)) for job in searches(memo) if wanted(memo, job))
 
     @property
     def coverage(self) -> float:
@@ -487,6 +534,36 @@ def random_runs(graph: Graph, runs: int = 200, depth: int = 40, seed: int = 0) -
     return w
 
 
+ENVIRONMENT = ("SubmitRequest", "CompleteMove", "LeaveProcess", "CancelRequest")
+
+
+def policy_runs(graph: Graph, settings: Settings, runs: int = 100, depth: int = 30, seed: int = 0) -> tuple[Walker, dict]:
+    """Seeded random runs in which the environment's steps are chosen at
+    random and the scheduler's are the deployed policy's: its control
+    cycles, with its memo kept across them (and, when it defers, the
+    searches it leaves answered now and then late, between other steps).
+    Every action must be an edge of TLC's graph. Returns the walker and a
+    count of the actions the policy took, by name."""
+    rng = random.Random(seed)
+    w = Walker(graph)
+    took: dict[str, int] = {}
+    for _ in range(runs):
+        w.reset()
+        memo: dict = {}
+        for _ in range(depth):
+            if rng.random() < 0.4:
+                for name in w.cycle(settings, memo):
+                    took[name] = took.get(name, 0) + 1
+                continue
+            if settings.defer and rng.random() < 0.5:
+                w.answer_searches(memo)
+            env = [o for o in w.options() if o[0] in ENVIRONMENT]
+            if not env:
+                continue
+            w.take(*rng.choice(env))
+    return w, took
+
+
 def main(argv: Iterable[str] | None = None) -> int:
     names = list(argv or sys.argv[1:]) or list(CONFIGURATIONS)
     failed = False
@@ -496,6 +573,8 @@ def main(argv: Iterable[str] | None = None) -> int:
         rep = check(graph, name)
         try:
             cov = f"{random_runs(graph).coverage:.1%}"
+            for settings in (Settings(), REALTIME):   # the drivers' policy and the daemon's
+                policy_runs(graph, settings)
         except ConformanceError as exc:
             cov, rep.problems = "-", rep.problems + [str(exc)]
         print(f"{name:<14} {rep.states:>7} {rep.edges:>7} {rep.matched:>8} {cov:>20}  "

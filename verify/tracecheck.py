@@ -63,13 +63,14 @@ def model_runs(setting: Setting, start, runs: int, depth: int, seed: int) -> lis
     rng = random.Random(seed)
     traces = []
     for _ in range(runs):
-        state, trace = start, [abstract(start, setting)]
+        state, notified = start, frozenset()
+        trace = [abstract(state, setting, notified)]
         for _ in range(depth):
-            options = successors(state, setting)
+            options = successors(state, setting, notified)
             if not options:
                 break
-            _, state = rng.choice(options)
-            trace.append(abstract(state, setting))
+            _, state, notified = rng.choice(options)
+            trace.append(abstract(state, setting, notified))
         traces.append(trace)
     return traces
 

@@ -226,6 +226,17 @@ def prove(name: str, premises: Iterable[z3.BoolRef], claim: z3.BoolRef, note: st
     sat_premises = s.check()
     if sat_premises != z3.sat:
         return fail(f"premises are {sat_premises} (vacuous lemma)")
+    # Each case, and each antecedent of an implication the claim makes, must
+    # be possible under the premises: a case or an antecedent they rule out
+    # is proved for nothing (the lemma would hold of an empty set).
+    for label, cond in [(f"case {label}", c) for label, c in cases] + \
+            [(f"antecedent {k + 1} of the claim", a) for k, a in enumerate(antecedents(claim))]:
+        s = _solver()
+        s.add(*premises)
+        s.add(cond)
+        r = s.check()
+        if r != z3.sat:
+            return fail(f"{label} is {r} under the premises (vacuous)")
     goals = [("", z3.Not(claim))]
     if cases:
         goals = [("cases do not cover the premises", z3.Not(z3.Or(*[c for _, c in cases])))]
@@ -241,6 +252,33 @@ def prove(name: str, premises: Iterable[z3.BoolRef], claim: z3.BoolRef, note: st
         if r != z3.unsat:
             return fail(f"z3 answered {r}{where} ({s.reason_unknown()})")
     return Result(name, "lemma", True, "PROVED", "", time.perf_counter() - t0, note=note)
+
+
+def antecedents(claim: z3.BoolRef) -> list[z3.BoolRef]:
+    """The antecedents of the implications a claim is made of: the claim
+    itself, or the conjuncts of a conjunction, or the body of a universal,
+    each ``A => B`` (nested: ``A => (C => D)`` gives A and A and C). A
+    universal's antecedents keep their bound variables, so they are asked
+    as existentials (some instance possible)."""
+    out: list[z3.BoolRef] = []
+
+    def walk(f, outer):
+        if z3.is_and(f):
+            for c in f.children():
+                walk(c, outer)
+        elif z3.is_implies(f):
+            a, b = f.children()
+            here = z3.And(*outer, a) if outer else a
+            out.append(here)
+            walk(b, outer + [a])
+        elif z3.is_quantifier(f) and f.is_forall():
+            names = [z3.Const(f.var_name(k), f.var_sort(k)) for k in range(f.num_vars())]
+            body = z3.substitute_vars(f.body(), *reversed(names))
+            start = len(out)
+            walk(body, outer)
+            out[start:] = [z3.Exists(names, a) for a in out[start:]]
+    walk(claim, [])
+    return out
 
 
 def refute(name: str, premises: Iterable[z3.BoolRef], claim: z3.BoolRef, twin_of: str,

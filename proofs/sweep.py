@@ -152,11 +152,15 @@ def checks() -> list[Check]:
     regions = [("left slope", z3.And(pl, l0 < x, x <= l1)), ("flat part", z3.And(m0 < x, x < m1)),
                ("right slope", z3.And(pr, r0 <= x, x < r1)),
                ("not covered", z3.Not(sweep_value(terms, x, Z3)[0]))]
+    # A level sweep, or one whose notch only shrinks, is one flat piece:
+    # it has no slopes to split on (every case of a split must be possible).
+    flat_only = {"C0 == C1", "C0 < C1, shrinking"}
     out = []
     for label, case in cases:
+        split = [r for r in regions if label not in flat_only or "slope" not in r[0]]
         out.append(Check("sweep.conservative", base + [case], conservative, note=label))
         out.append(Check("sweep.tight", base + [case], tight, note=label + "; witness given",
-                         cases=regions))
+                         cases=split))
     out += [
         Check("sweep.twin_no_left_slope", base, claims(left=False)[0], twin_of="sweep.conservative"),
         Check("sweep.twin_no_swap", base, claims(swap=False)[0], twin_of="sweep.conservative"),

@@ -699,6 +699,23 @@ NonDisturbingInv ==
     \A m \in Module : Planned(m) /\ "non_disturbing" \in ReqOf(moveRequest[m]).attrs
                         => ReqOf(moveRequest[m]).module = m
 
+\* Why a request is rejected (§3.1 Immediate, §3.2), stated apart from the
+\* action that applies it, so that a weakened RejectRequest is caught: an
+\* illegal one, or an immediate one that could not start now; never one
+\* that could.
+RejectRuleProp ==
+    [][\A r \in Request :
+         (requestState[r.id] # "rejected" /\ requestState'[r.id] = "rejected")
+            => (requestState[r.id] = "illegal"
+                \/ (requestState[r.id] = "arrived" /\ ~(Eligible(r) /\ Step1Path(r) # << >>)))]_vars
+
+\* With Ageing, a queued request is committed only if no other available
+\* request for its module was passed over more often (AgedFirst), stated
+\* apart from CommitMove's guard as RejectRuleProp is.
+AgeingRuleProp ==
+    [][\A r \in Request :
+         (Ageing /\ requestState[r.id] = "queued" /\ requestState'[r.id] = "committed") => AgedFirst(r)]_vars
+
 \* Meant to fail: shows that a displacement cascade of three moves (a
 \* module displaced to clear the way for a displaced module) is reachable.
 DebugNoCascadeInv ==

@@ -303,3 +303,21 @@ def test_all_proofs_pass():
                        timeout=170, cwd=ROOT)
     assert r.returncode == 0, r.stdout[-4000:] + r.stderr[-2000:]
     assert "NOT REFUTED" not in r.stdout and "FAILED" not in r.stdout
+
+
+def test_the_harness_refuses_a_lemma_proved_of_nothing():
+    """A lemma whose premises, one of its cases or the antecedent of its
+    claim cannot hold proves nothing: prove() fails it (vacuous)."""
+    import z3
+    from proofs.common import prove
+    x, y = z3.Reals("x y")
+    assert prove("ok", [x >= 0], z3.Implies(x > 1, x > 0)).ok
+    assert "premises" in prove("p", [x > 0, x < 0], x > 5).detail
+    r = prove("a", [x < 0], z3.Implies(x > 1, x > 5))          # true, and about no x at all
+    assert not r.ok and "antecedent 1" in r.detail
+    r = prove("n", [x < 0], z3.And(x < 1, z3.Implies(x < -1, z3.Implies(x > 3, y > 0))))
+    assert not r.ok and "antecedent 2" in r.detail           # the nested one: x < -1 and x > 3
+    r = prove("q", [], z3.ForAll([y], z3.Implies(z3.And(y > 0, y < 0), x > 0)))
+    assert not r.ok and "antecedent 1" in r.detail
+    r = prove("c", [x >= 0], x >= 0, cases=[("positive", x >= 0), ("negative", x < 0)])
+    assert not r.ok and "case negative" in r.detail

@@ -73,6 +73,13 @@ def stands(at: dict, without: str, unit=mm) -> dict:
     return {m: Stand(unit(c)) for m, c in at.items() if m != without}
 
 
+def a_move(data, world):
+    """A module to move, a cell to move it to, and the others standing, in both geometries' terms."""
+    grid, _, _, at = world
+    mover = data.draw(st.sampled_from(sorted(at)))
+    return mover, cell_in(data.draw, grid), stands(at, mover, unit=lambda c: c), stands(at, mover)
+
+
 @settings(max_examples=300, deadline=None)
 @given(worlds(), st.data())
 def test_shadows_clash_in_both_or_in_neither(world, data):
@@ -87,9 +94,7 @@ def test_shadows_clash_in_both_or_in_neither(world, data):
 @given(worlds(), st.data())
 def test_a_path_of_cells_is_free_and_hits_the_same_modules_in_both(world, data):
     grid, gg, cg, at = world
-    mover = data.draw(st.sampled_from(sorted(at)))
-    to = cell_in(data.draw, grid)
-    others_g, others_c = stands(at, mover, unit=lambda c: c), stands(at, mover)
+    mover, to, others_g, others_c = a_move(data, world)
     if data.draw(st.booleans()):   # one of the others on the move, along a path of its own
         other = data.draw(st.sampled_from(sorted(others_g)))
         its = grid.candidates(other, at[other], cell_in(data.draw, grid), False)
@@ -106,10 +111,8 @@ def test_a_path_of_cells_is_free_and_hits_the_same_modules_in_both(world, data):
 @given(worlds(), st.data())
 def test_the_grids_plan_is_a_plan_of_the_contour_geometry(world, data):
     grid, gg, cg, at = world
-    mover = data.draw(st.sampled_from(sorted(at)))
-    to = cell_in(data.draw, grid)
+    mover, to, others_g, others_c = a_move(data, world)
     straight = data.draw(st.booleans())
-    others_g, others_c = stands(at, mover, unit=lambda c: c), stands(at, mover)
     g = gg.plan(mover, at[mover], to, others_g, straight_line=straight)
     c = cg.plan(mover, mm(at[mover]), mm(to), others_c, straight_line=straight)
     if g.found:

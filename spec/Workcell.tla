@@ -588,6 +588,42 @@ Fairness ==
 
 Spec == Init /\ [][Next]_vars /\ Fairness
 
+\* Quiescence, stated rather than allowed by -deadlock: once nothing can
+\* happen any more, every request has been sent (unless its process left),
+\* nothing is planned, nothing awaits a verdict, and each request still
+\* queued waits for ever for one of the reasons WhyStuck names. The *Quiet
+\* configurations check SpecQuiet (Next, and Quiesce where Settled holds)
+\* without -deadlock: a dead end that is not Settled fails as a deadlock.
+\* model: engine.quiesce (its Quiesce event lists the waiting requests)
+WhyStuck(r) ==
+    CASE Ownership(r) /\ EarlierOwnership(r) # {}
+            -> "an earlier acquire or release of its process is not served"
+      [] r.id \notin ServicedQueue(r.module)
+            -> "its module is owned by another process"
+      [] Step2Path(r) # << >>
+            -> "none"
+      [] Straight(r)
+            -> "no straight path"
+      [] ~MayDisplace(r)
+            -> "non_disturbing, and no path without displacing"
+      [] Cascade(r).ok
+            -> "none"
+      [] OTHER
+            -> "no path, and no displacement cascade"
+
+Settled ==
+    /\ \A m \in Module : ~Planned(m)
+    /\ \A r \in Request :
+         \/ requestState[r.id] \in {"done", "rejected", "cancelled"}
+         \/ requestState[r.id] = "new" /\ r.process \in processLeft
+         \/ requestState[r.id] = "queued" /\ WhyStuck(r) # "none"
+
+Quiesce == Settled /\ UNCHANGED vars
+SpecQuiet == Init /\ [][Next \/ Quiesce]_vars
+
+\* Meant to fail: a request can wait for ever in a Settled state (MC3Stuck).
+DebugStuckInv == ~(Settled /\ \E r \in Request : requestState[r.id] = "queued")
+
 -----------------------------------------------------------------------------
 (***************************************************************************)
 (* Invariants.                                                             *)

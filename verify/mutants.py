@@ -85,7 +85,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     doc = json.loads(ns.mutants.read_text(encoding="utf-8"))
     models_path = ns.models or ns.mutants.parent / "models.json"
     try:
-        models = sorted(load_models(models_path), key=cost_order)
+        models = sorted((m for m in load_models(models_path) if m.hunt), key=cost_order)
         chosen = [m for m in doc["mutants"] if not ns.only or m["name"] in ns.only]
         rows = [("mutant", "killed by", "verdict", "tried", "")]
         failed = False

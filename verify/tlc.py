@@ -124,6 +124,7 @@ class Model:
     workers: int
     args: tuple[str, ...]
     compared: tuple[str, ...] = ("result",)  # which of FIGURES a run must reproduce
+    hunt: bool = True    # used by verify/mutants.py to hunt mutants (False: a second look at a graph another has)
 
 
 # --------------------------------------------------------------------------
@@ -341,6 +342,7 @@ def _model(entry: dict, base: Path, recording: bool) -> Model:
         fast=bool(entry.get("fast", False)),
         workers=int(entry.get("workers", 2)),
         args=tuple(entry.get("args", ())),
+        hunt=bool(entry.get("hunt", True)),
     )
     cfg_text = _read_cfg(model)
     if "compared" in entry:

@@ -34,16 +34,23 @@ if __package__ in (None, ""):  # pragma: no cover - run as a script
 
 import z3
 
-from proofs.common import Check, main
+from proofs.common import PY, Z3, Check, main
 
 N_BOUNDED = 4
 
 
+def sweeps_in_progress(moving, committed, ahead, B):
+    """Whether a module counts by its swept region in another move's
+    IN_PROGRESS perspective (§3.2): it is moving, or committed ahead of the
+    move considered. One formula: the lemmas below use it over z3, and
+    :func:`in_progress_region` (which tests/test_proofs.py compares with
+    scheduler.placements) over floats."""
+    return B.or_(moving, B.and_(committed, ahead))
+
+
 def in_progress_region(moving: bool, committed: bool, ahead: bool) -> str:
     """Which region a module has in another move's IN_PROGRESS perspective (§3.2)."""
-    if moving or (committed and ahead):
-        return "swept"
-    return "current"
+    return "swept" if sweeps_in_progress(moving, committed, ahead, PY) else "current"
 
 
 def _unbounded(skip_moving_sweeps=False, only_moving=False):
@@ -63,7 +70,7 @@ def _unbounded(skip_moving_sweeps=False, only_moving=False):
         return z3.If(mov, sw(m, x), cur(m, x))
 
     def persp(m, x):
-        sweeps = z3.Or(moving(m), z3.And(committed(m), ahead(m)))
+        sweeps = sweeps_in_progress(moving(m), committed(m), ahead(m), Z3)
         if skip_moving_sweeps:
             sweeps = z3.And(committed(m), ahead(m), z3.Not(moving(m)))
         return z3.If(sweeps, sw(m, x), cur(m, x))
@@ -93,7 +100,7 @@ def _bounded(n: int = N_BOUNDED, skip_moving_sweeps=False):
     k = 0
     occ = [z3.If(moving[m], sw[m], cur[m]) for m in range(n)]
     occ2 = [sw[m] if m == k else occ[m] for m in range(n)]
-    sweeps = [z3.Or(moving[m], z3.And(committed[m], ahead[m])) for m in range(n)]
+    sweeps = [sweeps_in_progress(moving[m], committed[m], ahead[m], Z3) for m in range(n)]
     if skip_moving_sweeps:
         sweeps = [z3.And(committed[m], ahead[m]) for m in range(n)]
     persp = [z3.If(sweeps[m], sw[m], cur[m]) for m in range(n)]

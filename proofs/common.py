@@ -152,6 +152,7 @@ class Check:
     twin_of: str | None = None
     note: str = ""          # shown after the name (e.g. the bound, the case)
     cases: Sequence[tuple[str, z3.BoolRef]] = ()   # a case split that helps z3 (checked to be exhaustive)
+    changes: str = ""       # a twin whose flaw lies in premises its lemma does not have: what it changes
 
     @property
     def is_twin(self) -> bool:
@@ -293,6 +294,16 @@ def refute(name: str, premises: Iterable[z3.BoolRef], claim: z3.BoolRef, twin_of
     if r == z3.sat:
         return Result(name, "twin", True, "REFUTED", model_text(s.model(), limit=8), dt, twin_of, note)
     return Result(name, "twin", False, "NOT REFUTED", f"z3 answered {r}", dt, twin_of, note)
+
+
+def shares_premises(twin: Check, lemmas: Sequence[Check]) -> bool:
+    """Every premise of one of the lemma's checks is a premise of the twin
+    (the same term: z3 terms are hash-consed), literal truths aside. A twin
+    then differs from its lemma where its claim does, or in premises it adds;
+    refuting it under more premises is refuting it under its lemma's too."""
+    def real(ps):
+        return [p for p in ps if not z3.is_true(p)]
+    return any(all(any(q.eq(p) for p in twin.premises) for q in real(lemma.premises)) for lemma in lemmas)
 
 
 def run_check(c: Check) -> Result:

@@ -224,7 +224,7 @@ def _lemmas(n: int) -> list[Check]:
         sqw = Sqrt("w")
         taw, tcw = phases(P, d, Z3, sqw, **kw)
         claim = z3.And(A(taw + tcw) == d - A(taw), z3.Implies(tcw == 0, A(taw) == d / 2))
-        out.append(Check(f"kinematics.{name}", prem + [d >= 0] + sqw.premises, claim,
+        out.append(Check(f"kinematics.{name}", base + sqw.premises, claim,   # the lemma's premises, and its roots'
                          twin_of="kinematics.reach", note=tag))
     out.append(Check("kinematics.twin_ramp_from_stage_end", prem,
                      z3.Implies(z3.And(0 <= u1, u1 <= u2), z3.And(0 <= ramp_down[0], ramp_down[0] <= ramp_down[1])),
@@ -234,7 +234,7 @@ def _lemmas(n: int) -> list[Check]:
                          twin_of="kinematics.equations_of_motion", note=tag))
         sqm = Sqrt("m")
         missing_inert = inert_for(prefix(pairs, drop_stage_distance=1), sqm)
-        out.append(Check("kinematics.twin_missing_stage_clamps", prem + [d >= 0] + sqm.premises, missing_inert,
+        out.append(Check("kinematics.twin_missing_stage_clamps", base + sqm.premises, missing_inert,
                          twin_of="kinematics.clamps_inert", note=tag))
         vw = v_w
         out.append(Check("kinematics.twin_linear_braking", base, z3.And(0 <= vw, vw <= speeds[-1]),

@@ -67,10 +67,13 @@ def checks() -> list[Check]:
         Check("retraction.notches", nprem, notch_claim, note=f"{N_NOTCHES} notches + ceiling"),
         Check("retraction.shadow_subset", sprem, shadow_claim),
         Check("retraction.vertical_segment", vprem, r <= f(x)),
-        Check("retraction.twin_retract_upward", upward, y2 <= f(x), twin_of="retraction.hypograph"),
-        Check("retraction.twin_obstacles_below", [below(y), y2 <= y], below(y2), twin_of="retraction.notches"),
+        Check("retraction.twin_retract_upward", upward, y2 <= f(x), twin_of="retraction.hypograph",
+              changes="y2 above y, not below it: the retraction goes upward"),
+        Check("retraction.twin_obstacles_below", [below(y), y2 <= y], below(y2), twin_of="retraction.notches",
+              changes="free of obstacles that forbid the region below them (a north cable taken as south)"),
         Check("retraction.twin_cable_north", sprem, north_claim, twin_of="retraction.shadow_subset"),
-        Check("retraction.twin_check_lower_end", lower_only, r <= f(x), twin_of="retraction.vertical_segment"),
+        Check("retraction.twin_check_lower_end", lower_only, r <= f(x), twin_of="retraction.vertical_segment",
+              changes="only the segment's lower end is checked, in place of the whole-segment check"),
     ]
 
 

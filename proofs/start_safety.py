@@ -112,6 +112,9 @@ def _bounded(n: int = N_BOUNDED, skip_moving_sweeps=False):
     return prem, claim
 
 
+MOVING_WHERE_THEY_STAND = "the perspective checked counts moving modules where they stand, not by their sweep"
+
+
 def checks() -> list[Check]:
     prem, claim = _unbounded()
     bp, bc = _bounded()
@@ -119,11 +122,12 @@ def checks() -> list[Check]:
         Check("start_safety.unbounded", prem, claim, note="any number of modules, arbitrary regions (EPR)"),
         Check("start_safety.bounded", bp, bc, note=f"{N_BOUNDED} modules, regions as z3 sets of cells"),
         Check("start_safety.twin_moving_at_current_position", *_unbounded(skip_moving_sweeps=True),
-              twin_of="start_safety.unbounded"),
+              twin_of="start_safety.unbounded", changes=MOVING_WHERE_THEY_STAND),
         Check("start_safety.twin_bounded_moving_at_current_position", *_bounded(skip_moving_sweeps=True),
-              twin_of="start_safety.bounded", note=f"{N_BOUNDED} modules"),
+              twin_of="start_safety.bounded", note=f"{N_BOUNDED} modules", changes=MOVING_WHERE_THEY_STAND),
         Check("start_safety.twin_check_only_moving", *_unbounded(only_moving=True),
-              twin_of="start_safety.unbounded"),
+              twin_of="start_safety.unbounded",
+              changes="the start check looks at moving modules only"),
     ]
 
 

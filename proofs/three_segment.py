@@ -94,9 +94,11 @@ def checks() -> list[Check]:
         Check("three_segment.minimum_lower_bound", contour, lower, note=f"{K_PIECES} linear pieces",
               cases=where_z),
         Check("three_segment.twin_height_ignores_contour", prem + [on_path(no_floor)], good,
-              twin_of="three_segment.completeness"),
+              twin_of="three_segment.completeness",
+              changes="the path runs at min(ys, yg), the contour's floor ignored, not at the retraction height"),
         Check("three_segment.twin_no_split_check", free_ends + [floor, on_path(ystar)], good,
-              twin_of="three_segment.completeness"),
+              twin_of="three_segment.completeness",
+              changes="no split check: the floor is not known to be at least y_min"),
         Check("three_segment.twin_minimum_breakpoints_only", contour, lower_bp,
               twin_of="three_segment.minimum_lower_bound"),
     ]

@@ -581,6 +581,12 @@ CanCommit(m) ==
         /\ r.module = m /\ Available(r)
         /\ (Ageing /\ requestState[r.id] = "queued") => AgedFirst(r)
 
+\* CanCommit is TLC's ENABLED, checked once on the *Enabled configurations
+\* (MCPrec, MCOwnDisplace, and MCFair for the ageing part). TLC's ENABLED
+\* of a commit that needs the displacement search is too slow to check on
+\* the worlds with cascades (MC2, MCEdge: minutes a state).
+EnabledInv == \A m \in Module : CanCommit(m) <=> ENABLED <<CommitFor(m)>>_vars
+
 Fairness ==
     /\ \A m \in Module : <>[]CanCommit(m) => []<><<CommitFor(m)>>_vars
     /\ \A m \in Module : WF_vars(StartMove(m))

@@ -49,17 +49,20 @@ def mm(c) -> tuple[float, float]:
 @st.composite
 def worlds(draw):
     """A grid-aligned world: its size, each module's cable and cell, no two
-    shadows meeting (the spec's Init)."""
+    shadows meeting (the spec's Init). Built module by module, each on a
+    cell its shadow leaves free, so nothing is drawn to be thrown away."""
     w, h = draw(st.integers(2, 5)), draw(st.integers(2, 5))
-    n = draw(st.integers(2, 4))
-    cells = draw(st.lists(st.tuples(st.integers(0, w - 1), st.integers(0, h - 1)), min_size=n, max_size=n,
-                          unique=True))
-    cable = {f"m{k}": draw(st.sampled_from(CABLES)) for k in range(n)}
-    at = {f"m{k}": c for k, c in enumerate(cells)}
+    cable: dict[str, str] = {}
+    at: dict[str, tuple[int, int]] = {}
+    for k in range(draw(st.integers(2, 4))):
+        mid, edge = f"m{k}", draw(st.sampled_from(CABLES))
+        grid = Grid(w, h, {**cable, mid: edge})
+        free = [c for c in grid.cells() if not any(grid.shadow(mid, c) & grid.shadow(o, at[o]) for o in at)]
+        if free:
+            cable[mid], at[mid] = edge, draw(st.sampled_from(free))
+    assume(len(at) >= 2)   # seldom false: a first module's shadow can fill a 2-wide grid
     grid = Grid(w, h, cable)
-    ids = list(at)
-    assume(not any(grid.shadow(a, at[a]) & grid.shadow(b, at[b]) for i, a in enumerate(ids) for b in ids[i + 1:]))
-    modules = {m: Module(m, (SIDE, SIDE), Edge(cable[m]), mm(at[m])) for m in ids}
+    modules = {m: Module(m, (SIDE, SIDE), Edge(cable[m]), mm(at[m])) for m in at}
     contour = ContourGeometry(Workspace(w * CELL, h * CELL, CLEARANCE), modules,
                               Profile.from_pairs([[2000, 400], [1000, 800]]))
     return grid, GridGeometry(grid), contour, at
@@ -84,8 +87,8 @@ def a_move(data, world):
 @given(worlds(), st.data())
 def test_shadows_clash_in_both_or_in_neither(world, data):
     grid, gg, cg, at = world
-    a, b = data.draw(st.sampled_from(sorted(at))), data.draw(st.sampled_from(sorted(at)))
-    assume(a != b)
+    a = data.draw(st.sampled_from(sorted(at)))
+    b = data.draw(st.sampled_from(sorted(set(at) - {a})))
     ca, cb = cell_in(data.draw, grid), cell_in(data.draw, grid)
     assert gg.clash(a, ca, b, cb) == cg.clash(a, mm(ca), b, mm(cb))
 

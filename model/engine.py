@@ -34,7 +34,7 @@ from tether.model.errors import TetherError
 from tether.model.events import Cancel, Event, Quiesce, Reject
 from tether.model.geometry import ContourGeometry, Geometry
 from tether.model.policy import CONTENTION_WEIGHT, PATIENCE, WINDOW, advance, behind, retired, startable
-from tether.model.search import Found, Search, answered, asking, search, searches, wanted
+from tether.model.search import Found, Search, answer_now, answered, asking, searches, wanted
 from tether.model.scheduler import (Commitment, Execute, RequestRecord, State, Step, cancel_request, commit_move,
                                     complete_move, initial_state, leave_process, reject_request, retire, start_move,
                                     submit_request)
@@ -79,6 +79,16 @@ class Output:
 
     def __add__(self, other: Output) -> Output:
         return Output(self.events + other.events, self.commands + other.commands, self.retired + other.retired)
+
+
+def control_cycle(state: State, geo: Geometry, now: float, settings: Settings, memo: dict,
+                  observe: Callable[[str, Step], None] | None = None) -> Step:
+    """The policy's cycle (policy.advance) as these settings run it, with the
+    caller's memo (unused when ``settings.memo`` is off); ``observe``: see
+    advance."""
+    s = settings
+    return advance(state, geo, now, memo=memo if s.memo else None, choose=s.choose, window=s.window,
+                   patience=s.patience, weight=s.weight, defer=s.defer, budget=s.budget, observe=observe)
 
 
 class Engine:
@@ -133,11 +143,7 @@ class Engine:
 
     def cycle(self, now: float) -> Output:
         """One control cycle at time ``now``: verdicts, starts, commits (§3.3)."""
-        s = self.settings
-        memo = self.memo if s.memo else None
-        return self._take(advance(self.state, self.geometry, now, memo=memo, choose=s.choose,
-                                  window=s.window, patience=s.patience, weight=s.weight, defer=s.defer,
-                                  budget=s.budget))
+        return self._take(control_cycle(self.state, self.geometry, now, self.settings, self.memo))
 
     # --- searches left to the caller (Settings.defer) ------------------------------------
     # A displacement search can take many milliseconds; with ``defer`` the
@@ -164,10 +170,8 @@ class Engine:
 
     def answer_searches(self, geometry: Geometry | None = None) -> int:
         """Run every search asked for and still wanted, here and now, and hand
-        the answers back (an offline driver's way: the daemon runs them on
-        its worker); how many were kept."""
-        geo = geometry or self.geometry
-        return sum(self.answer(search(job, geo)) for job in self.searches() if self.wanted(job))
+        the answers back (search.answer_now); how many were kept."""
+        return answer_now(self.memo, self.state, geometry or self.geometry)
 
     # --- decisions made elsewhere ------------------------------------------------------
     # A recorded run (another implementation's trace, the daemon's journal

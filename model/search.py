@@ -176,6 +176,13 @@ def answered(memo: dict, state: State, found: Found) -> bool:
     return True
 
 
+def answer_now(memo: dict, state: State, geo: Geometry) -> int:
+    """Run every search asked for and still wanted, here and now, and hand
+    the answers back (an offline driver's way, or a check's; the daemon runs
+    them on its worker); how many were kept."""
+    return sum(answered(memo, state, search(job, geo)) for job in searches(memo) if wanted(memo, job))
+
+
 def forget(memo: dict, ids) -> None:
     """Requests that left the state: their answers go (the caller's memo)."""
     book = memo.get(_ANSWERS)

@@ -306,6 +306,17 @@ def shares_premises(twin: Check, lemmas: Sequence[Check]) -> bool:
     return any(all(any(q.eq(p) for p in twin.premises) for q in real(lemma.premises)) for lemma in lemmas)
 
 
+def unstated_changes(checks: Sequence[Check]) -> list[Check]:
+    """The twins among ``checks`` that neither keep their lemma's premises
+    nor say what they change (Check.changes)."""
+    lemmas: dict[str, list[Check]] = {}
+    for c in checks:
+        if not c.is_twin:
+            lemmas.setdefault(c.name, []).append(c)
+    return [c for c in checks if c.is_twin and not c.changes and c.twin_of in lemmas
+            and not shares_premises(c, lemmas[c.twin_of])]
+
+
 def run_check(c: Check) -> Result:
     if c.is_twin:
         return refute(c.name, c.premises, c.claim, c.twin_of, c.note)

@@ -17,7 +17,7 @@ if __package__ in (None, ""):  # pragma: no cover - run as a script
     sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from proofs import cspace, envelope, frames, kinematics, retraction, start_safety, sweep, three_segment
-from proofs.common import run_check, shares_premises
+from proofs.common import run_check, unstated_changes
 
 MODULES = (cspace, frames, envelope, retraction, sweep, three_segment, kinematics, start_safety)
 
@@ -27,26 +27,21 @@ def main() -> int:
     lemmas: set[str] = set()
     twinned: set[str] = set()
     bad = proved = refuted = 0
-    twins: list = []
-    checks_of: dict[str, list] = {}
-    for mod in MODULES:
-        for check in mod.checks():
-            r = run_check(check)
-            print(r.line(), flush=True)
-            if check.is_twin:
-                twinned.add(check.twin_of)
-                twins.append(check)
-                refuted += r.ok
-            else:
-                lemmas.add(check.name)
-                checks_of.setdefault(check.name, []).append(check)
-                proved += r.ok
-            bad += not r.ok
-    for twin in twins:   # a twin that changes its lemma's premises says how (Check.changes)
-        if not twin.changes and not shares_premises(twin, checks_of[twin.twin_of]):
-            print(f"FAILED {twin.name}: it does not keep the premises of {twin.twin_of}; keep them, or say "
-                  "what it changes (Check.changes)")
-            bad += 1
+    checks = [check for mod in MODULES for check in mod.checks()]
+    for check in checks:
+        r = run_check(check)
+        print(r.line(), flush=True)
+        if check.is_twin:
+            twinned.add(check.twin_of)
+            refuted += r.ok
+        else:
+            lemmas.add(check.name)
+            proved += r.ok
+        bad += not r.ok
+    for twin in unstated_changes(checks):
+        print(f"FAILED {twin.name}: it does not keep the premises of {twin.twin_of}; keep them, or say "
+              "what it changes (Check.changes)")
+        bad += 1
     for name in sorted(lemmas - twinned):
         print(f"FAILED {name}: no wrong twin (nothing shows this proof can fail)")
         bad += 1

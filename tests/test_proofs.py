@@ -327,16 +327,12 @@ def test_a_twin_keeps_its_lemmas_premises_or_says_what_it_changes():
     """proofs/run.py fails a twin that drops or replaces a premise of its
     lemma unless it says what it changes; adding premises is allowed."""
     import z3
-    from proofs.common import Check, shares_premises
+    from proofs.common import Check, shares_premises, unstated_changes
     from proofs.run import MODULES
     x, y = z3.Reals("x y")
     lemma = Check("l", [x > 0, z3.BoolVal(True)], x >= 0)
     assert shares_premises(Check("t", [x > 0, y > 0], x > 1, twin_of="l"), [lemma])
     assert not shares_premises(Check("t", [y > 0], x > 1, twin_of="l"), [lemma])
-    checks = [c for mod in MODULES for c in mod.checks()]
-    lemmas: dict = {}
-    for c in checks:
-        if not c.is_twin:
-            lemmas.setdefault(c.name, []).append(c)
-    for twin in (c for c in checks if c.is_twin):
-        assert twin.changes or shares_premises(twin, lemmas[twin.twin_of]), twin.name
+    assert [t.name for t in unstated_changes([lemma, Check("t", [y > 0], x > 1, twin_of="l")])] == ["t"]
+    assert unstated_changes([lemma, Check("t", [y > 0], x > 1, twin_of="l", changes="x unknown")]) == []
+    assert unstated_changes([c for mod in MODULES for c in mod.checks()]) == []

@@ -37,9 +37,9 @@ from tether.model.attributes import parse_attributes
 from tether.model.events import Commit, Notify
 from tether.verify.grid import Grid, GridGeometry
 from tether.model.kinematics import Profile
-from tether.model.engine import REALTIME, Settings
-from tether.model.policy import advance, apply, enabled_actions
-from tether.model.search import answered, search, searches, wanted
+from tether.model.engine import REALTIME, Settings, control_cycle
+from tether.model.policy import apply, enabled_actions
+from tether.model.search import answer_now
 from tether.model.scheduler import (ModuleRecord, Move, RequestRecord, State, Status, Step, cancel_request,
                                     complete_move, leave_process, ownership_order, submit_request)
 from tether.model.world import Request
@@ -496,11 +496,9 @@ class Walker:
         engine's settings and its memo kept across cycles), every action it
         takes checked to be an edge of TLC's graph; the actions' names (a
         commit of more than one move also as "cascade")."""
-        s = settings
         taken: list[tuple[str, Step]] = []
-        advance(self.state, self.setting.geometry, 0.0, memo=memo if s.memo else None, window=s.window,
-                patience=s.patience, weight=s.weight, defer=s.defer, budget=s.budget,
-                observe=lambda name, step: taken.append((name, step)))
+        control_cycle(self.state, self.setting.geometry, 0.0, settings, memo,
+                      observe=lambda name, step: taken.append((name, step)))
         names = []
         for name, step in taken:
             self.take(name, step.state, notified_by(step, self.notified))
@@ -508,12 +506,6 @@ class Walker:
             if sum(isinstance(ev, Commit) for ev in step.events) > 1:
                 names.append("cascade")
         return names
-
-    def answer_searches(self, memo: dict) -> int:
-        """The searches a deferring cycle left, run and handed back (as the
-        daemon's worker does); how many were kept."""
-        geo = self.setting.geometry
-        return sum(answered(memo, self.state, search(job, geo)) for job in searches(memo) if wanted(memo, job))
 
     @property
     def coverage(self) -> float:
@@ -556,7 +548,7 @@ def policy_runs(graph: Graph, settings: Settings, runs: int = 100, depth: int = 
                     took[name] = took.get(name, 0) + 1
                 continue
             if settings.defer and rng.random() < 0.5:
-                w.answer_searches(memo)
+                answer_now(memo, w.state, w.setting.geometry)
             env = [o for o in w.options() if o[0] in ENVIRONMENT]
             if not env:
                 continue

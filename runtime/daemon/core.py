@@ -495,7 +495,7 @@ class Daemon:
             if written is not None:
                 await written   # committed before anyone is told or anything moves
             await self._send(out.commands, now)
-        if hit is None and expected is not None:
+        if expected is not None:   # a tick whose report came: the monitor's turn
             await asyncio.sleep(0)
             began = self.perf()
             hit = self._check(report, expected)

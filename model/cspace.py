@@ -16,6 +16,7 @@ hypograph of the obstacle contour.
 from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
+from typing import NamedTuple
 from dataclasses import dataclass
 
 from tether.model.contour import (Contour, Piece, envelope, flat_envelope, from_pieces,
@@ -27,15 +28,18 @@ from tether.model.world import Edge, Module, Point, Workspace
 Box = tuple[float, float, float, float]
 
 
-@dataclass(frozen=True, slots=True)
-class Stand:
-    """The obstacle stands with its point of interest at ``at``."""
+class Stand(NamedTuple):
+    """The obstacle stands with its point of interest at ``at``.
+
+    Placements are named tuples, not dataclasses: the scheduler makes one
+    per module per world, and the geometry's memos hash whole worlds of
+    them (a tuple hashes in C). Tell them apart by type, never by equality
+    with a bare tuple."""
 
     at: Point
 
 
-@dataclass(frozen=True, slots=True)
-class Sweep:
+class Sweep(NamedTuple):
     """The obstacle sweeps ``path`` (its current position first)."""
 
     path: tuple[Point, ...]
@@ -44,8 +48,11 @@ class Sweep:
 Placement = Stand | Sweep
 
 
-@dataclass(frozen=True, slots=True)
-class Obstacle:
+class Obstacle(NamedTuple):
+    """A module where the planning module's world has it. A named tuple, not
+    a dataclass: views and start checks make one per module per question,
+    and a frozen dataclass costs a microsecond to make."""
+
     module: Module
     placement: Placement
 
@@ -65,6 +72,7 @@ class View:
     ymax: float
     contour: Contour
     parts: tuple[tuple[str, tuple[tuple[Piece, ...], ...]], ...]  # per obstacle: pieces per sweep segment
+    spans: tuple[tuple[float, float], ...] = ()   # per obstacle (as parts): the stretch of x its pieces cover
 
     # --- coordinates --------------------------------------------------------
 
@@ -116,8 +124,13 @@ class View:
         its pieces somewhere: each piece is tested alone, at the ends of the
         interval it shares with each segment (both are linear there).
         """
-        segments = _segments([self.centre(p) for p in points])
-        return tuple(mid for mid, runs in self.parts if _hit(segments, runs))
+        cs = [self.centre(p) for p in points]
+        segments = _segments(cs)
+        # An obstacle whose pieces all lie outside the path's stretch of x is
+        # hit by no segment (a piece is open: hit only inside both stretches).
+        xl, xr = min(c[0] for c in cs), max(c[0] for c in cs)
+        return tuple(mid for (mid, runs), (lo, hi) in zip(self.parts, self.spans)
+                     if lo < xr and hi > xl and _hit(segments, runs))
 
     def splitters(self, x0: float, x1: float) -> tuple[str, ...]:
         """Obstacles whose contour dips below the lowest reachable centre between x0 and x1 (virtual).
@@ -217,6 +230,7 @@ def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle],
     notches: list[tuple[float, float, float, str]] = []
     sloped: list[Contour] = []
     parts: list[tuple[str, tuple[tuple[Piece, ...], ...]]] = []
+    spans: list[tuple[float, float]] = []
     for ob in obstacles:
         if ob.module.id == module.id:
             continue
@@ -224,10 +238,11 @@ def view(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle],
         notches.extend(got[0])
         sloped.extend(got[1])
         parts.append(got[2])
+        spans.append(got[3])
     contour = flat_envelope(0.0, frame.width, ymax, notches)
     if sloped:
         contour = merge(contour, envelope(sloped))
-    return View(workspace, module, frame, hw, hh, xmin, xmax, ymin, ymax, contour, tuple(parts))
+    return View(workspace, module, frame, hw, hh, xmin, xmax, ymin, ymax, contour, tuple(parts), tuple(spans))
 
 
 def path_clear(workspace: Workspace, module: Module, obstacles: Iterable[Obstacle], points: Sequence[Point],
@@ -257,10 +272,11 @@ def first_hit(workspace: Workspace, module: Module, obstacles: Sequence[Obstacle
     for k, ob in enumerate(obstacles):
         if ob.module.id == module.id:
             continue
-        runs = _part(frame, workspace, ob, hw, hh, ymax, memo)[2][1]
-        if min(run[0][0] for run in runs) >= xr or max(run[-1][1] for run in runs) <= xl:
+        got = _part(frame, workspace, ob, hw, hh, ymax, memo)
+        lo, hi = got[3]
+        if lo >= xr or hi <= xl:
             continue
-        if _hit(segments, runs):
+        if _hit(segments, got[2][1]):
             return k
     return None
 
@@ -270,8 +286,7 @@ def reach(v: View, ob: Obstacle, memo: dict | None = None) -> tuple[float, float
     view covers (the closure of its pieces); elsewhere the obstacle is the
     ceiling, so it can take part in no answer about another stretch.
     ``memo``: view()'s, for the same planning module."""
-    runs = _part(v.frame, v.workspace, ob, v.hw, v.hh, v.ymax, memo)[2][1]
-    return min(run[0][0] for run in runs), max(run[-1][1] for run in runs)
+    return _part(v.frame, v.workspace, ob, v.hw, v.hh, v.ymax, memo)[3]
 
 
 def _inside(c: Point, xmin: float, xmax: float, ymin: float, ymax: float) -> bool:
@@ -298,7 +313,7 @@ def _setting(workspace: Workspace, module: Module) -> tuple[Frame, float, float,
 
 
 def _part(frame: Frame, workspace: Workspace, ob: Obstacle, hw: float, hh: float, ymax: float,
-          memo: dict | None) -> tuple[tuple, tuple, tuple]:
+          memo: dict | None) -> tuple[tuple, tuple, tuple, tuple[float, float]]:
     """One obstacle's contribution, from the memo when it is there."""
     key = (ob.module.id, ob.placement)
     got = memo.get(key) if memo is not None else None
@@ -310,9 +325,10 @@ def _part(frame: Frame, workspace: Workspace, ob: Obstacle, hw: float, hh: float
 
 
 def _contribution(frame: Frame, workspace: Workspace, m: Module, pl: Placement, hw: float, hh: float,
-                  ymax: float) -> tuple[tuple, tuple, tuple]:
+                  ymax: float) -> tuple[tuple, tuple, tuple, tuple[float, float]]:
     """One obstacle's part of a view: its flat notches, its sloped contours,
-    and its pieces per segment (for hits)."""
+    its pieces per segment (for hits), and the stretch of x they cover (the
+    closure of its pieces; elsewhere it is the ceiling)."""
     lo, hi = 0.0, frame.width
     # Touching within the one tolerance is no collision (tolerance.py): along
     # x the obstacle is narrowed by LENGTH on each side here; along y the
@@ -320,7 +336,7 @@ def _contribution(frame: Frame, workspace: Workspace, m: Module, pl: Placement, 
     hw = hw - LENGTH
     if type(pl) is Stand:
         left, right, val = notch(virtual_box(frame, workspace, m, pl.at), hw, hh)
-        return ((left, right, val, m.id),), (), (m.id, (((left, right, val, val),),))
+        return ((left, right, val, m.id),), (), (m.id, (((left, right, val, val),),)), (left, right)
     notches, sloped, segments = [], [], []
     boxes = [virtual_box(frame, workspace, m, p) for p in pl.path]
     for b0, b1 in zip(boxes, boxes[1:]):
@@ -335,4 +351,5 @@ def _contribution(frame: Frame, workspace: Workspace, m: Module, pl: Placement, 
         a, b, v = notch(boxes[0], hw, hh)
         notches.append((a, b, v, m.id))
         segments.append(((a, b, v, v),))
-    return tuple(notches), tuple(sloped), (m.id, tuple(segments))
+    span = (min(run[0][0] for run in segments), max(run[-1][1] for run in segments))
+    return tuple(notches), tuple(sloped), (m.id, tuple(segments)), span

@@ -72,7 +72,7 @@ class ContourGeometry:
     modules: Mapping[str, Module]
     profile: Profile
     _memo: dict = field(default_factory=dict, repr=False, compare=False)
-    _parts: dict = field(default_factory=dict, repr=False, compare=False)   # per module: view()'s memo
+    _parts: dict = field(default_factory=dict, repr=False, compare=False)   # per kind of planner: view()'s memo
     _shadows: dict = field(default_factory=dict, repr=False, compare=False)  # (module, place) -> shadow
     _reaches: dict = field(default_factory=dict, repr=False, compare=False)  # (planner, module, place) -> reach()
 
@@ -99,8 +99,13 @@ class ContourGeometry:
         return view(self.workspace, mods[module], obstacles, self._parts_of(module))
 
     def _parts_of(self, module: str) -> dict:
-        """view()'s memo of the obstacles' contributions for one planning module."""
-        parts = self._parts.setdefault(module, {})
+        """view()'s memo of the obstacles' contributions for one planning
+        module. A contribution depends on the planning module only through
+        its frame (its cable edge) and its size (cspace._contribution), so
+        planning modules alike in both share one memo: a module that moved
+        is costed once per kind of planner, not once per planner."""
+        m = self.modules[module]
+        parts = self._parts.setdefault((m.cable, m.size), {})
         if len(parts) >= 4 * _MEMO_SIZE:
             parts.clear()
         return parts
@@ -185,6 +190,20 @@ class ContourGeometry:
 
     def clash(self, module: str, at: Point, other: str, other_at: Point) -> bool:
         return self._shadow(module, at).overlaps(self._shadow(other, other_at))
+
+    def clashing(self, module: str, at: Point, others: Sequence[tuple[str, Point]]) -> list[int]:
+        """:meth:`clash` against many at once: the indices of ``others``
+        (module, place) that clash with the module at ``at``. The same
+        arithmetic as Rect.overlaps, without a call per pair."""
+        r = self._shadow(module, at)
+        x0, y0, x1, y1 = r.x0, r.y0, r.x1, r.y1
+        shadow = self._shadow
+        out = []
+        for k, (o, p) in enumerate(others):
+            s = shadow(o, p)
+            if (min(x1, s.x1) - max(x0, s.x0) > LENGTH and min(y1, s.y1) - max(y0, s.y0) > LENGTH):
+                out.append(k)
+        return out
 
     def _shadow(self, module: str, at: Point) -> Rect:
         key = (module, at)

@@ -102,13 +102,14 @@ class Clashes:
             if e.status is not Status.QUEUED:
                 continue
             mine = self.pairs[rid] = set()
-            for mid, group in self.by_module.items():
-                if mid == e.module:
-                    continue
-                for q in group.values():
-                    if _rivals(geo, e, q):
-                        mine.add(q.id)
-                        self.pairs[q.id].add(rid)
+            others = [q for mid, group in self.by_module.items() if mid != e.module for q in group.values()]
+            if hasattr(geo, "clashing"):   # many at once, where the geometry can
+                rivals = [others[k] for k in geo.clashing(e.module, e.to, [(q.module, q.to) for q in others])]
+            else:
+                rivals = [q for q in others if _rivals(geo, e, q)]
+            for q in rivals:
+                mine.add(q.id)
+                self.pairs[q.id].add(rid)
             self.by_module.setdefault(e.module, {})[rid] = e
         return requests
 

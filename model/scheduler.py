@@ -21,7 +21,7 @@ the same or lower precedence stand where they are.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from typing import TYPE_CHECKING
 from enum import Enum
 
@@ -126,6 +126,11 @@ class State:
     next_move: int = 1
     inbox: tuple[str, ...] = ()       # submitted, not yet judged
     left: frozenset[str] = frozenset()   # the processes that have left
+    # placements()'s memo of the STATIC world: (modules, moves, placements),
+    # valid while this state's module and move maps are those very objects
+    # (every action that changes either replaces it). Carried by replace();
+    # no part of the state's value.
+    _static: tuple | None = field(default=None, compare=False, repr=False)
 
     # --- derived ------------------------------------------------------------
 
@@ -221,6 +226,13 @@ def placements(state: State, perspective: Perspective, now: float, considered: M
     ``sweeps`` (optional, the caller's, for this ``now`` only): the rest of
     each move in progress, by move id, computed once for many questions
     (a move in progress keeps its path and start)."""
+    if perspective is Perspective.STATIC:   # no time in it: one world per module and move map
+        memo = state._static
+        if memo is None or memo[0] is not state.modules or memo[1] is not state.moves:
+            memo = (state.modules, state.moves,
+                    {mid: placement(state, mid, perspective, now) for mid in state.modules})
+            object.__setattr__(state, "_static", memo)
+        return {mid: pl for mid, pl in memo[2].items() if mid != exclude}
     return {mid: placement(state, mid, perspective, now, considered, sweeps)
             for mid in state.modules if mid != exclude}
 

@@ -65,6 +65,7 @@ bench: $(STAMP)
 	$(PY) bench/kinematics.py
 	$(PY) bench/plan.py
 	$(PY) bench/schedule.py
+	$(PY) bench/displacement.py
 	$(PY) bench/long_run.py
 	$(PY) bench/cycle.py
 	$(PY) bench/journal.py

@@ -31,6 +31,7 @@ sys.path.insert(0, os.path.dirname(os.path.dirname(os.path.abspath(__file__)))) 
 
 from tether.model.scenario import load_scenario  # noqa: E402
 from tether.runtime.schedule import simulate  # noqa: E402
+from tether.runtime.soak import check  # noqa: E402
 from tether.verify import oracle  # noqa: E402
 from tether.verify.instances import CLASSES, instances  # noqa: E402
 
@@ -41,7 +42,10 @@ def run_tether(doc: dict) -> dict:
     """What tether does with the instance: served?, its displacement moves, the reason when not served."""
     req = doc["requests"][0]
     rid, module, goal = req["id"], req["module"], req["to"]
+    t0 = time.perf_counter()
     events = [e.to_json() for e in simulate(load_scenario(doc)).events]
+    spent = time.perf_counter() - t0
+    chain = [(e["module"], e["path"]) for e in events if e["action"] == "Commit" and e["request"] == rid]
     arrived = any(e["action"] == "Complete" and e["module"] == module
                   and abs(e["at"][0] - goal[0]) <= 1e-6 and abs(e["at"][1] - goal[1]) <= 1e-6 for e in events)
     last = events[-1]
@@ -50,7 +54,30 @@ def run_tether(doc: dict) -> dict:
     moves = [e["module"] for e in events if e["action"] == "Commit" and e["request"] == rid and e["module"] != module]
     served = arrived and rid not in waiting and not rejected
     why = waiting.get(rid) or (rejected[0] if rejected else "")
-    return {"served": served, "displaced": moves, "why": why}
+    outcome = check(doc)   # the soak's: the independent rectangle monitor, tether validate, the Quiesce
+    unsafe = outcome.crash or outcome.collision or "; ".join(outcome.problems)
+    return {"served": served, "displaced": moves, "why": why, "unsafe": unsafe, "unneeded": unneeded(doc, chain),
+            "tether_s": spent}
+
+
+def unneeded(doc: dict, chain: list[tuple[str, list]]) -> list[str]:
+    """The displaced modules of a request's chain of moves that no other move
+    of the chain needed out of the way: a module is needed when its shadow
+    where it stood meets what another move of the chain sweeps (judged with
+    the oracle's geometry, not the model's)."""
+    world = oracle.read_world(doc)
+    own = doc["requests"][0]["module"]
+    out = []
+    for mid, _ in chain:
+        if mid == own:
+            continue
+        m = world.mod(mid)
+        here = oracle.shadow(world, m, m.at)
+        swept = [piece for other, path in chain if other != mid
+                 for piece in oracle.path_pieces(world, world.mod(other), [tuple(p) for p in path])]
+        if not any(oracle.collide(here, piece) for piece in swept):
+            out.append(mid)
+    return out
 
 
 def bench(seed: int, per_class: int) -> tuple[list[str], list[dict]]:
@@ -64,12 +91,15 @@ def bench(seed: int, per_class: int) -> tuple[list[str], list[dict]]:
             answer = oracle.solve(doc)
             spent = time.perf_counter() - t0
             assert answer.kind == (None if kind == "unsolved" else kind), (doc["name"], answer.kind)
-            t1 = time.perf_counter()
             got = run_tether(doc)
             rows.append({"name": doc["name"], "kind": kind, "detail": answer.detail, "oracle_s": spent,
                          "oracle_moves": answer.displacements, "reason": answer.reason,
-                         "blockers": answer.blockers, "tether_s": time.perf_counter() - t1, **got})
+                         "blockers": answer.blockers, **got})
     return report(seed, per_class, counts, generate, rows), rows
+
+
+BEFORE = ("the search before issue 15 (commit f04579e; this bench, seed 1, 40 a class): one 39/40, two 37/40, "
+          "cascade 28/40 (helper 21/30, ordered 7/10); 15 displacements above the oracle's minimum in the 104 served")
 
 
 def report(seed: int, per_class: int, counts: dict, generate: float, rows: list[dict]) -> list[str]:
@@ -82,10 +112,14 @@ def report(seed: int, per_class: int, counts: dict, generate: float, rows: list[
              "",
              "served: the request's module completes at the destination and the final Quiesce leaves the",
              "request waiting for nothing. moves: displacement moves tether committed for the request (served",
-             "instances) against the oracle's minimum.",
+             "instances) against the oracle's minimum. safe: every instance's run (served or not) checked",
+             "as make soak checks it: shadows never overlap (the rectangle monitor), the trace validates, it",
+             "ends with a Quiesce that explains every waiting request. needed: every displaced module stood",
+             "where another move of its request's chain sweeps (the oracle's geometry).",
              "",
              f"{'class':<9}{'served':>10}{'share':>8}{'=min':>6}{'+1':>5}{'+2..':>6}"
-             f"{'mean moves':>12}{'oracle min':>12}{'oracle ms mean':>16}{'max':>8}{'tether ms mean':>16}"]
+             f"{'mean moves':>12}{'oracle min':>12}{'oracle ms mean':>16}{'max':>8}{'tether ms mean':>16}"
+             f"{'safe':>7}{'needed':>8}"]
     for kind in CLASSES + ("all",):
         rs = [r for r in rows if r["kind"] == kind or (kind == "all" and r["kind"] != "unsolved")]
         if not rs:
@@ -98,7 +132,8 @@ def report(seed: int, per_class: int, counts: dict, generate: float, rows: list[
         tms = [1000 * r["tether_s"] for r in rs]
         lines.append(f"{kind:<9}{len(served):>5}/{len(rs):<4}{len(served) / len(rs):>8.0%}{extra[0]:>6}{extra[1]:>5}"
                      f"{extra[2]:>6}{mean_moves:>12.2f}{mins:>12.2f}{sum(ms) / len(ms):>16.1f}{max(ms):>8.1f}"
-                     f"{sum(tms) / len(tms):>16.1f}")
+                     f"{sum(tms) / len(tms):>16.1f}{sum(not r['unsafe'] for r in rs):>7}"
+                     f"{sum(not r['unneeded'] for r in served):>8}")
         fewer = sum(n for k, n in extra.items() if k < 0)
         if fewer:
             lines[-1] += f"   (fewer than the oracle's minimum: {fewer})"
@@ -107,6 +142,12 @@ def report(seed: int, per_class: int, counts: dict, generate: float, rows: list[
         rs = [r for r in casc if r["detail"] == detail]
         if rs:
             lines.append(f"  cascade, {detail}: {sum(r['served'] for r in rs)}/{len(rs)} served")
+    for r in rows:
+        if r["unsafe"]:
+            lines.append(f"  UNSAFE {r['name']}: {r['unsafe']}")
+        if r["unneeded"]:
+            lines.append(f"  UNNEEDED {r['name']}: displaced {', '.join(r['unneeded'])} for nothing")
+    lines += ["", BEFORE]
     lines += ["", "not served (instance: tether's reason):"]
     for r in rows:
         if not r["served"] and r["kind"] != "unsolved":

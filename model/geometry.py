@@ -19,7 +19,7 @@ from typing import Protocol
 from tether.model.contour import merge
 from tether.model.cspace import Obstacle, Placement, Stand, Sweep, View, first_hit, reach, view
 from tether.model.kinematics import Profile
-from tether.model.planner import Plan, PlanStatus, plan
+from tether.model.planner import Plan, PlanStatus, lowest, plan
 from tether.model.tolerance import LENGTH
 from tether.model.world import Module, Point, Rect, Workspace
 
@@ -43,19 +43,28 @@ class Geometry(Protocol):
     def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
         """The placed modules that the module moving along ``path`` would hit."""
 
+    def route(self, module: str, start: Point, goal: Point, placements: Placements, fixed: Placements,
+              straight_line: bool = False) -> tuple[Plan, tuple[str, ...]]:
+        """The displacement search's path for a module that has none around
+        everybody (§3.3.1 step 3): of the candidate paths around the
+        ``fixed`` modules, the one that hits the fewest of the others in
+        ``placements`` (then the fastest, then the first); with the modules
+        it hits. A Plan without a path when none avoids the fixed ones."""
+
     def clash(self, module: str, at: Point, other: str, other_at: Point) -> bool:
         """The two modules could not stand at these places at once (their
         shadows overlap)."""
 
     def displacement(self, module: str, at: Point, placements: Placements,
                      clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:
-        """A good place to displace the module to (§3.3.1 step 3): the nearest,
-        retracting along its own cable first, that is clear of the swept
-        regions in ``clear`` and of the modules as placed, and that the module
-        can reach around the ``fixed`` modules (those that cannot be displaced
-        in turn). Failing that, the nearest such place clear of the fixed
-        modules only (the others there are displaced in turn). None when
-        there is no such place."""
+        """A good place to displace the module to (§3.3.1 step 3): of the
+        places clear of the swept regions in ``clear`` and of the ``fixed``
+        modules (those that cannot be displaced in turn), that the module
+        can reach around the fixed ones, the one whose way there (its
+        :meth:`route`) displaces the fewest of the others as placed, then
+        the nearest (retracting along its own cable first). So the nearest
+        place clear of everybody that the module reaches without displacing
+        anybody, if there is one. None when there is no such place."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -188,6 +197,21 @@ class ContourGeometry:
     def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
         return self._view(module, placements).hits(path)
 
+    def route(self, module: str, start: Point, goal: Point, placements: Placements, fixed: Placements,
+              straight_line: bool = False) -> tuple[Plan, tuple[str, ...]]:
+        # Every path from start to goal sweeps both end shadows and, at every
+        # x between, the module's own strip along its cable edge; the path
+        # that retracts to that edge, crosses and extends sweeps exactly
+        # that (§5: moving along the own cable stays inside the own shadow).
+        # So it hits a subset of what any other path hits, and leaves the
+        # most room to the modules it displaces.
+        fv = self._view(module, fixed)
+        found = lowest(fv, start, goal, self.profile, straight_line=straight_line)
+        if not found.found:
+            return found, ()
+        fixed_ids = fixed.keys()
+        return found, tuple(mid for mid in self._view(module, placements).hits(found.path) if mid not in fixed_ids)
+
     def clash(self, module: str, at: Point, other: str, other_at: Point) -> bool:
         return self._shadow(module, at).overlaps(self._shadow(other, other_at))
 
@@ -234,16 +258,40 @@ class ContourGeometry:
         # No place past where the fixed contour first drops 2 LENGTH under
         # the lowest centre is eligible: only the candidates inside are costed.
         span = low.reach(floor - 2 * LENGTH)
-        for world in (placements, fixed):
-            for cost, place in self._costed_places(module, at, world, clear, span):
-                m = low(v.centre(place)[0])
-                if m >= floor or (m >= floor - 2 * LENGTH and self.plan(module, at, place, fixed).found):
-                    if stretches is not None:
-                        stretches.extend(self._looked(module, v, s[0], clear, cost))
-                    return place
-            if stretches is not None:
-                stretches.extend(self._looked(module, v, s[0], clear, math.inf))
-        return None
+
+        def reachable(place: Point) -> bool:
+            m = low(v.centre(place)[0])
+            return m >= floor or (m >= floor - 2 * LENGTH and self.plan(module, at, place, fixed).found)
+
+        def disturbed(place: Point) -> int:
+            """How many modules the way there displaces: the path the
+            module's own node will take (route)."""
+            return len(self.route(module, at, place, placements, fixed)[1])
+
+        # Least disturbance first (spec: DisplacementDestination): of the
+        # places clear of the fixed modules and of the tree's paths, the one
+        # whose way there displaces the fewest modules, then the nearest. The
+        # nearest place clear of everybody that the module reaches without
+        # displacing anybody ends the scan (the others are displaced in turn,
+        # §3.3.1 step 3). Candidates: beside the breakpoints of the whole
+        # world's contour and of the fixed modules' (each merged with the
+        # tree's paths), in the order of their cost.
+        near = self._costed_places(module, at, placements, clear, span)
+        seen = {p for _, p in near}
+        pool = near + [cp for cp in self._costed_places(module, at, fixed, clear, span) if cp[1] not in seen]
+        pool.sort(key=lambda cp: cp[0])
+        best: tuple[int, float, Point] | None = None
+        for cost, place in pool:
+            if not reachable(place):
+                continue
+            n = disturbed(place)
+            if best is None or n < best[0]:
+                best = (n, cost, place)
+                if n == 0:
+                    break
+        if stretches is not None:
+            stretches.extend(self._looked(module, v, s[0], clear, best[1] if best and best[0] == 0 else math.inf))
+        return best[2] if best is not None else None
 
     def _looked(self, module: str, v: View, x: float, clear: Sequence[tuple[str, Sweep]],
                 cost: float) -> list[tuple[float, float]]:
@@ -391,6 +439,14 @@ class _Scoped:
     def hits(self, module: str, path: Sequence[Point], placements: Placements) -> tuple[str, ...]:
         self.scope.note(module, placements, [self.geo._stretch(module, path)])
         return self.geo.hits(module, path, placements)
+
+    def route(self, module: str, start: Point, goal: Point, placements: Placements, fixed: Placements,
+              straight_line: bool = False) -> tuple[Plan, tuple[str, ...]]:
+        # Both worlds are looked at between the start and the goal only (the
+        # candidates are monotone in the virtual x; their heights are the
+        # world's notch values there).
+        self.scope.note(module, {**placements, **fixed}, [self.geo._stretch(module, [start, goal])])
+        return self.geo.route(module, start, goal, placements, fixed, straight_line)
 
     def displacement(self, module: str, at: Point, placements: Placements,
                      clear: Sequence[tuple[str, Sweep]], fixed: Placements) -> Point | None:

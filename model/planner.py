@@ -72,13 +72,10 @@ def plan(view: View, start: Point, goal: Point, profile: Profile, *, straight_li
     share it, and map back once the one they do not (a retraction height),
     so no float round trip through the virtual frame shows in the answer."""
     c = view.contour
+    refused = _ends(view, start, goal)
+    if refused is not None:
+        return refused
     s, g = view.centre(start), view.centre(goal)
-    if not view.reachable(g):
-        return Plan(PlanStatus.OUTSIDE, shape="none")
-    if g[1] > c.value_at(_clamp(g[0], c)) + LENGTH:
-        return Plan(PlanStatus.OCCUPIED, blockers=view.hits([goal]), shape="none")
-    if not view.reachable(s) or s[1] > c.value_at(_clamp(s[0], c)) + LENGTH:
-        return Plan(PlanStatus.START_BLOCKED, blockers=view.hits([start]), shape="none")
     if start == goal:
         return Plan(PlanStatus.FOUND, (start,), 0.0, shape="straight")
     if c.segment_free(s, g):
@@ -99,6 +96,51 @@ def plan(view: View, start: Point, goal: Point, profile: Profile, *, straight_li
     if not candidates:  # cannot happen when the contour is consistent; say so plainly
         return Plan(PlanStatus.SPLIT, blockers=view.splitters(s[0], g[0]), shape="none")
     return min((_found(pts, profile, shape) for pts, shape in candidates), key=lambda p: p.time)
+
+
+def lowest(view: View, start: Point, goal: Point, profile: Profile, *, straight_line: bool = False) -> Plan:
+    """The path that sweeps the least (the displacement search's, §3.3.1
+    step 3): retract to the cable edge, across, extend; a straight line
+    when both ends share the virtual x (or one is asked for). Any path from
+    start to goal sweeps both end shadows and, at every virtual x between,
+    the module's strip along its cable edge (its shadow at the lowest
+    centre); this one sweeps exactly that, so it is free when any path is,
+    and hits a subset of what any other path hits. Refused, like
+    :func:`plan`, when an end is not free, or it is not free in ``view``."""
+    c = view.contour
+    refused = _ends(view, start, goal)
+    if refused is not None:
+        return refused
+    s, g = view.centre(start), view.centre(goal)
+    if start == goal:
+        return Plan(PlanStatus.FOUND, (start,), 0.0, shape="straight")
+    if straight_line or s[0] == g[0]:
+        if c.segment_free(s, g):
+            return _found([start, goal], profile, "straight")
+        return Plan(PlanStatus.STRAIGHT_BLOCKED, blockers=view.hits([start, goal]), shape="none")
+    if c.minimum(s[0], g[0]) < view.ymin - LENGTH:
+        return Plan(PlanStatus.SPLIT, blockers=view.splitters(s[0], g[0]), shape="none")
+    y = view.ymin
+    pts = [start]
+    if s[1] > y:
+        pts.append(view.via(start, y))
+    if g[1] > y:
+        pts.append(view.via(goal, y))
+    pts.append(goal)
+    return _found(pts, profile, "retract")
+
+
+def _ends(view: View, start: Point, goal: Point) -> Plan | None:
+    """Why no path can start at ``start`` and end at ``goal`` (None: both are free)."""
+    c = view.contour
+    s, g = view.centre(start), view.centre(goal)
+    if not view.reachable(g):
+        return Plan(PlanStatus.OUTSIDE, shape="none")
+    if g[1] > c.value_at(_clamp(g[0], c)) + LENGTH:
+        return Plan(PlanStatus.OCCUPIED, blockers=view.hits([goal]), shape="none")
+    if not view.reachable(s) or s[1] > c.value_at(_clamp(s[0], c)) + LENGTH:
+        return Plan(PlanStatus.START_BLOCKED, blockers=view.hits([start]), shape="none")
+    return None
 
 
 def _clamp(x: float, c) -> float:

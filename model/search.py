@@ -5,12 +5,15 @@
 3. Else, unless the request is non_disturbing, the displacement search: a
    depth-first tree without backtracking whose nodes are (module,
    destination) and whose children are the idle modules obstructing the
-   node's path. A child's destination is the nearest place that clears the
-   swept paths of the whole tree so far (so the moves of one cascade may run
-   in any order), retracting along its own cable first, and that the child
-   can reach around the modules that cannot be displaced: among the places
-   clear of every module if there is one, else among those clear of the
-   fixed ones (the child then displaces the others there in turn). The
+   node's path. A node's path is one around everybody if there is one;
+   else the lowest path (retract to the cable edge, across, extend:
+   geometry.route), which sweeps a subset of what any path would and so
+   displaces the fewest and leaves them the most room. A child's
+   destination clears the swept paths of the whole tree so far (so the
+   moves of one cascade may run in any order) and the modules that cannot
+   be displaced, and the child can reach it around those: of such places,
+   the one whose way there displaces the fewest others, then the nearest,
+   retracting along its own cable first (geometry.displacement). The
    children go farthest displacement first: a module that must travel far
    (typically past a neighbour on its own cable edge, which it cannot pass)
    takes the nearer ones along as its own children, where the nearer one,
@@ -413,12 +416,11 @@ class _Cascade:
         if direct.found:
             self.reserved.append((mid, Sweep(direct.path)))
             return direct.path
-        around = geo.plan(mid, at, goal, self.fixed(world), straight)
+        around, hit = geo.route(mid, at, goal, world, self.fixed(world), straight)
         if not around.found:
             return Blocked(self.unhelped(direct, around), around.blockers or direct.blockers)
         self.reserved.append((mid, Sweep(around.path)))
-        children = sorted((o for o in geo.hits(mid, around.path, world) if self.displaceable(o)),
-                          key=self.order.__getitem__)
+        children = sorted((o for o in hit if self.displaceable(o)), key=self.order.__getitem__)
         places: dict[str, Point | None] = {}
         if len(children) > 1:   # the order needs every child's place; one with none fails the node now
             for o in children:

@@ -1,9 +1,10 @@
 -------------------------------- MODULE MC3 --------------------------------
 (* Three modules on a 4 x 3 grid with cables west, south and north.  r1    *)
 (* (module 1, west, from (1,0) to (1,2)) needs the displacement cascade of *)
-(* §3.3.1 step 3: module 3 (north) stands on the destination; its nearest  *)
-(* way out, along row 2 to (3,2), crosses module 2's cable (south, at      *)
-(* (2,2)), so post-order: 2 to (2,1), 3 to (3,2), 1 to (1,2).              *)
+(* §3.3.1 step 3: module 3 (north) stands on the destination; module 1's *)
+(* lowest path runs along column 0, and the nearest place for module 3    *)
+(* clear of it, (2,2), is module 2's (south), so post-order: 2 to (2,1),  *)
+(* 3 to (2,2), 1 to (1,2) by (0,0) and (0,2).                            *)
 (* r2 is non_disturbing, r3 straight_line, r4 a plain move of module 3,   *)
 (* r5 an immediate move of module 2.                                       *)
 EXTENDS Workcell

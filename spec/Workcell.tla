@@ -140,18 +140,39 @@ PlanPath(m, src, dest, blocked, straight) ==
         free == {i \in DOMAIN cand : Swept(m, cand[i]) \cap blocked = {}}
     IN IF free = {} THEN << >> ELSE cand[Min(free)]
 
+\* The path that sweeps the least: retract to the cable edge (depth 0),
+\* across, extend; straight when both ends share the across coordinate.
+\* Every path from src to dest sweeps both end shadows and, at every
+\* across coordinate between, the depth-0 cell; this one sweeps exactly
+\* that, so it avoids whatever any path avoids and hits a subset of what
+\* any path hits.  verify: grid.lowest_path
+LowestPath(m, src, dest) ==
+    LET a1 == Across(m, src)
+        a2 == Across(m, dest)
+        down == IF Depth(m, src) = 0 THEN << >> ELSE <<FrameCell(m, a1, 0)>>
+        up == IF Depth(m, dest) = 0 THEN << >> ELSE <<FrameCell(m, a2, 0)>>
+    IN IF src = dest THEN <<src>>
+       ELSE IF a1 = a2 THEN <<src, dest>>
+       ELSE <<src>> \o down \o up \o <<dest>>
+
+\* The displacement search's path for module m when none avoids everybody
+\* (§3.3.1 step 3): the lowest one (the straight one if asked for), if it
+\* avoids the blocked cells of the modules that may not be displaced;
+\* << >> otherwise.  verify: grid.route
+Route(m, src, dest, fixedBlocked, straight) ==
+    LET cand == IF straight THEN StraightCandidates(src, dest) ELSE <<LowestPath(m, src, dest)>>
+    IN IF cand # << >> /\ Swept(m, cand[1]) \cap fixedBlocked = {} THEN cand[1] ELSE << >>
+
 \* Ranking of displacement destinations: nearest (Manhattan) first, then
 \* smaller x, then smaller y.  verify: grid.displacement_key
 DisplacementKey(from, c) ==
     (Abs(c[1] - from[1]) + Abs(c[2] - from[2])) * 10000 + c[1] * 100 + c[2]
 
-\* Where to displace module o: the best-ranked cell whose shadow avoids the
-\* reserved cells and every other module as placed in at, and that o can
-\* reach around the fixed modules (those that cannot be displaced in turn);
-\* failing that, the best-ranked such cell avoiding the fixed modules only
-\* (the others there are displaced in turn); NoCell if none.
-\* verify: grid.displacement_destination
-DisplacementDestination(o, from, at, fixed, reserved) ==
+\* The rule before issue 15 (kept for DebugOldSearchInv, the witness that
+\* the rule above serves requests this one cannot): the best-ranked cell
+\* clear of everybody that o reaches around the fixed modules by PlanPath;
+\* failing that, the best-ranked clear of the fixed ones only.
+OldDisplacementDestination(o, from, at, fixed, reserved) ==
     LET fixedBlocked == UNION {Shadow(n, at[n]) : n \in fixed \ {o}}
         Ok(among) == {c \in Cell : /\ Shadow(o, c) \cap (reserved \cup UNION {Shadow(n, at[n]) : n \in among \ {o}}) = {}
                                    /\ PlanPath(o, from, c, fixedBlocked, FALSE) # << >>}
@@ -159,6 +180,22 @@ DisplacementDestination(o, from, at, fixed, reserved) ==
     IN IF Ok(Module) # {} THEN Best(Ok(Module))
        ELSE IF Ok(fixed) # {} THEN Best(Ok(fixed))
        ELSE NoCell
+
+\* Where to displace module o: of the cells whose shadow avoids the
+\* reserved cells and the fixed modules (those that cannot be displaced in
+\* turn) and that o can reach around the fixed modules, the one whose way
+\* there (its Route) displaces the fewest of the others as placed in at,
+\* then the best-ranked; so the best-ranked cell clear of everybody that o
+\* reaches displacing nobody, if there is one; NoCell if none.
+\* verify: grid.displacement_destination
+DisplacementDestination(o, from, at, fixed, reserved) ==
+    LET fixedBlocked == UNION {Shadow(n, at[n]) : n \in fixed \ {o}}
+        Way(c) == Route(o, from, c, fixedBlocked, FALSE)
+        Ok == {c \in Cell : Shadow(o, c) \cap (reserved \cup fixedBlocked) = {} /\ Way(c) # << >>}
+        Disturbed(c) == {n \in Module \ (fixed \cup {o}) : Shadow(n, at[n]) \cap Swept(o, Way(c)) # {}}
+        Rank(c) == Cardinality(Disturbed(c)) * 100000000 + DisplacementKey(from, c)
+    IN IF Ok = {} THEN NoCell
+       ELSE CHOOSE c \in Ok : \A c2 \in Ok : Rank(c) <= Rank(c2)
 
 \* The elements of S in increasing order of key[x] (keys distinct).
 RECURSIVE SortedBy(_, _)
@@ -236,11 +273,12 @@ InProgressBlocked(m, prec) == UNION {InProgressArea(n, prec) : n \in Module \ {m
 (* perspective, visited modules at their new destinations once their node  *)
 (* is done); visited, the modules in the tree; reserved, the cells swept by *)
 (* the paths of the tree so far, which no displacement destination may    *)
-(* touch.  A node's path avoids everybody if it can; otherwise a free      *)
-(* module (displaceable: no planned move, not owned by another process;   *)
-(* not yet in the tree) is ignored when planning it, and the free modules *)
-(* that path then hits are its children, displaced to destinations       *)
-(* chosen by DisplacementDestination, farthest displacement first (ties:    *)
+(* touch.  A node's path avoids everybody if it can; otherwise it is the  *)
+(* lowest path (Route), if that avoids the modules that are not free       *)
+(* (free: displaceable, no planned move, not owned by another process;    *)
+(* not yet in the tree), and the free modules it hits are its children,   *)
+(* displaced to destinations chosen by DisplacementDestination (least     *)
+(* disturbance, then nearest), farthest displacement first (ties:         *)
 (* module order), so that a module that must travel past a neighbour takes *)
 (* the neighbour along as its own child; with several children, one with  *)
 (* no place fails the node at once.                                        *)
@@ -248,7 +286,7 @@ InProgressBlocked(m, prec) == UNION {InProgressArea(n, prec) : n \in Module \ {m
 Displaceable(n, p) == ~Planned(n) /\ moduleOwner[n] \in {NoProcess, p}
 
 InitSearch == [ok |-> TRUE, moves |-> << >>, at |-> [n \in Module |-> StaticPos(n)],
-               visited |-> {}, reserved |-> {}]
+               visited |-> {}, reserved |-> {}, old |-> FALSE]
 
 RECURSIVE Visit(_, _, _, _, _), VisitAll(_, _, _)
 
@@ -256,7 +294,9 @@ RECURSIVE Visit(_, _, _, _, _), VisitAll(_, _, _)
 Fixed(p, s) == {n \in Module : ~(n \notin s.visited /\ Displaceable(n, p))}
 
 \* Where o would be displaced to now.  model: search._Cascade.destination
-Destination(o, p, s) == DisplacementDestination(o, modulePos[o], s.at, Fixed(p, s), s.reserved)
+Destination(o, p, s) ==
+    IF s.old THEN OldDisplacementDestination(o, modulePos[o], s.at, Fixed(p, s), s.reserved)
+    ELSE DisplacementDestination(o, modulePos[o], s.at, Fixed(p, s), s.reserved)
 
 \* Children's order: farthest displacement (Manhattan) first, then module
 \* order.  model: search._Cascade.child_key
@@ -272,8 +312,10 @@ Visit(k, d, p, straight, s) ==
         \* A path around everybody first (no displacement needed); else one
         \* around the modules that may not be displaced.
         direct == PlanPath(k, modulePos[k], d, UNION {Shadow(n, s1.at[n]) : n \in Module \ {k}}, straight)
+        around == UNION {Shadow(n, s1.at[n]) : n \in fixed}
         path == IF direct # << >> THEN direct
-                ELSE PlanPath(k, modulePos[k], d, UNION {Shadow(n, s1.at[n]) : n \in fixed}, straight)
+                ELSE IF s1.old THEN PlanPath(k, modulePos[k], d, around, straight)   \* the rule before issue 15
+                ELSE Route(k, modulePos[k], d, around, straight)
         sw == Swept(k, path)
         obstructing == {n \in Module \ {k} : Free(n) /\ Shadow(n, s1.at[n]) \cap sw # {}}
         s1r == [s1 EXCEPT !.reserved = @ \cup sw]
@@ -351,6 +393,9 @@ Step2Path(r) == PlanPath(r.module, modulePos[r.module], r.dest, StaticBlocked(r.
 \* §3.3.1 step 3: the displacement search (not for non_disturbing requests).
 \* model: search.find_commitment
 Cascade(r) == Visit(r.module, r.dest, r.process, Straight(r), InitSearch)
+\* The search before issue 15 (its path the planner's first around the fixed
+\* modules, its places OldDisplacementDestination's), for DebugOldSearchInv.
+OldCascade(r) == Visit(r.module, r.dest, r.process, Straight(r), [InitSearch EXCEPT !.old = TRUE])
 MayDisplace(r) == "non_disturbing" \notin r.attrs
 
 \* r can be committed now under the pure availability rule (§3.2).
@@ -760,6 +805,13 @@ AgeingRuleProp ==
 
 \* Meant to fail: shows that a displacement cascade of three moves (a
 \* module displaced to clear the way for a displaced module) is reachable.
+\* Witness (must fail, MCRouteOld): a request the displacement search
+\* serves that the search before issue 15 could not.
+DebugOldSearchInv ==
+    \A r \in Request :
+        (requestState[r.id] = "queued" /\ Eligible(r) /\ MayDisplace(r) /\ Step2Path(r) = << >> /\ Cascade(r).ok)
+            => OldCascade(r).ok
+
 DebugNoCascadeInv ==
     \A i \in RequestId : Cardinality({m \in Module : Planned(m) /\ moveRequest[m] = i}) < 3
 

@@ -193,12 +193,14 @@ def test_the_deployed_policy_takes_only_tlc_edges(mc2, mcedge, settings):
     assert took.get("cascade", 0) > 0, took   # MCEdge: commits that displace a module, found by the policy
 
 
-@pytest.mark.parametrize("name", ["MCPrec", "MCOwnDisplace"])
+@pytest.mark.parametrize("name", ["MCPrec", "MCOwnDisplace", "MCRoute"])
 def test_precedence_and_owned_modules_every_state_every_edge(name):
     # MCPrec exercises the precedence clause of IN_PROGRESS (a later move
     # that parks on a committed move's way waits for it), MCOwnDisplace an
-    # owned module in another's way: each rule's mutant of the model is
-    # caught here, every state and edge and the deployed policy's runs.
+    # owned module in another's way, MCRoute the displacement search's
+    # lowest path and its places by least disturbance (issue 15): each
+    # rule's mutant of the model is caught here, every state and edge and
+    # the deployed policy's runs.
     graph = C.explore(name, progress=None)
     report = C.check(graph, name)
     assert report.ok, "\n".join(report.problems)

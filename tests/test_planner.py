@@ -202,3 +202,58 @@ def test_all_four_cable_edges_plan_the_same_mirrored_problem():
         o = Module("o", (100, 100), opposite, ob_at)
         r = plan(view(ws, m, [Obstacle(o, Stand(o.at))]), start, goal, PROFILE)
         assert r.found and r.shape == "retract", edge
+
+
+# --- the lowest path (the displacement search's, §3.3.1 step 3) ---------------------
+
+@settings(max_examples=200, deadline=None)
+@given(scene(), st.data())
+def test_the_lowest_path_is_free_whenever_a_path_is_and_sweeps_within_it(sc, data):
+    """lowest() retracts to the cable edge, crosses and extends. Judged by
+    shapely, not by the contour: it is free wherever plan() finds a path, it
+    is reasonable and of at most three segments, and what it sweeps lies
+    inside what plan()'s path sweeps (so it can only hit fewer modules)."""
+    from tether.model.planner import lowest
+    ws, m, obstacles = sc
+    v = view(ws, m, obstacles)
+    regions = [obstacle_region(ob, ws) for ob in obstacles]
+    if overlap_area(shadow_poly(m, ws, m.at), regions) != 0.0:
+        return
+    goal = data.draw(placed_point(m, ws))
+    found = plan(v, m.at, goal, PROFILE)
+    low = lowest(v, m.at, goal, PROFILE)
+    if not found.found:
+        assert not low.found or low.path == (m.at,)
+        return
+    assert low.found, (found.path, low.reason)
+    path = low.path
+    assert path[0] == m.at and path[-1] == goal and 1 <= len(path) <= 4
+    assert all(p[0] == q[0] or p[1] == q[1] for p, q in zip(path, path[1:])) or len(path) == 2
+    assert path_area(m, ws, path, regions) <= CLEAR
+    xs = [v.centre(p)[0] for p in path]
+    assert xs == sorted(xs) or xs == sorted(xs, reverse=True)
+    if len(found.path) > 1 and len(path) > 1:
+        mine = shapely_union(m, ws, path)
+        theirs = shapely_union(m, ws, found.path)
+        assert mine.difference(theirs).area <= 1e-6 * max(1.0, mine.area), (path, found.path)
+
+
+def shapely_union(m, ws, path):
+    import shapely
+    return shapely.union_all([swept_region(m, ws, p, q) for p, q in zip(path, path[1:])])
+
+
+def test_the_lowest_path_passes_under_what_the_fastest_crosses():
+    """A south-cable module going east past a north-cable module hanging
+    down to y = 200: plan() retracts just enough (to y = 150, touching it),
+    lowest() all the way to its cable edge, and is free too."""
+    from tether.model.planner import lowest
+    ws = Workspace(1000, 600, 0.0)
+    m = Module("m", (100, 100), Edge.SOUTH, (150, 400))
+    o = Module("o", (100, 100), Edge.NORTH, (500, 250))   # its shadow: x 450..550, y 200..600
+    v = view(ws, m, [Obstacle(o, Stand(o.at))])
+    low = lowest(v, m.at, (850, 400), PROFILE)
+    assert low.found
+    assert low.path == ((150, 400), (150, 50.0), (850, 50.0), (850, 400))
+    assert v.hits(low.path) == ()
+    assert plan(v, m.at, (850, 400), PROFILE).path == ((150, 400), (150, 150.0), (850, 150.0), (850, 400))

@@ -125,6 +125,25 @@ class Grid:
                 return cand
         return ()
 
+    def lowest_path(self, m: str, src: Cell, dest: Cell) -> tuple[Cell, ...]:
+        """spec: LowestPath"""
+        a1, a2 = self.across(m, src), self.across(m, dest)
+        if src == dest:
+            return (src,)
+        if a1 == a2:
+            return (src, dest)
+        down = () if self.depth(m, src) == 0 else (self.frame_cell(m, a1, 0),)
+        up = () if self.depth(m, dest) == 0 else (self.frame_cell(m, a2, 0),)
+        return (src, *down, *up, dest)
+
+    def route(self, m: str, src: Cell, dest: Cell, fixed_blocked: frozenset[Cell] | set[Cell],
+              straight: bool) -> tuple[Cell, ...]:
+        """spec: Route"""
+        cand = self.straight_candidates(src, dest) if straight else [self.lowest_path(m, src, dest)]
+        if cand and not (self.swept(m, cand[0]) & fixed_blocked):
+            return cand[0]
+        return ()
+
     @staticmethod
     def displacement_key(frm: Cell, c: Cell) -> int:
         """spec: DisplacementKey"""
@@ -133,15 +152,19 @@ class Grid:
     def displacement_destination(self, o: str, frm: Cell, at: Mapping[str, Cell], fixed: set[str],
                                  reserved: set[Cell]) -> Cell:
         """spec: DisplacementDestination"""
-        def blocked(among) -> set[Cell]:
-            return set().union(*(self.shadow(n, at[n]) for n in among if n != o))
-        fixed_blocked = blocked(fixed)
-        for taken in (reserved | blocked(at), reserved | fixed_blocked):
-            ok = [c for c in self.cells()
-                  if not (self.shadow(o, c) & taken) and self.plan_path(o, frm, c, fixed_blocked, False)]
-            if ok:
-                return min(ok, key=lambda c: self.displacement_key(frm, c))
-        return NO_CELL
+        fixed_blocked = set().union(*(self.shadow(n, at[n]) for n in fixed if n != o))
+        others = [n for n in at if n not in fixed and n != o]
+        best: tuple[int, Cell] | None = None
+        for c in self.cells():
+            way = self.route(o, frm, c, fixed_blocked, False)
+            if (self.shadow(o, c) & (reserved | fixed_blocked)) or not way:
+                continue
+            sw = self.swept(o, way)
+            disturbed = sum(1 for n in others if self.shadow(n, at[n]) & sw)
+            rank = disturbed * 100000000 + self.displacement_key(frm, c)   # spec: Rank
+            if best is None or rank < best[0]:
+                best = (rank, c)
+        return NO_CELL if best is None else best[1]
 
 
 @dataclass(frozen=True, slots=True)
@@ -179,6 +202,14 @@ class GridGeometry:
     def hits(self, module: str, path, placements) -> tuple[str, ...]:
         sw = self.grid.swept(module, [_cell(p) for p in path])
         return tuple(mid for mid, pl in placements.items() if mid != module and self._cells(mid, pl) & sw)
+
+    def route(self, module: str, start, goal, placements, fixed, straight_line: bool = False):
+        """spec: Route, and the free modules it hits (Visit's obstructing)"""
+        path = self.grid.route(module, _cell(start), _cell(goal), self._blocked(module, fixed), straight_line)
+        if not path:
+            return Plan(PlanStatus.OCCUPIED, shape="none"), ()
+        found = Plan(PlanStatus.FOUND, tuple(path), float(len(path) - 1), shape="grid")
+        return found, tuple(m for m in self.hits(module, found.path, placements) if m not in fixed)
 
     def clash(self, module: str, at, other: str, other_at) -> bool:
         return bool(self.grid.shadow(module, _cell(at)) & self.grid.shadow(other, _cell(other_at)))

@@ -193,7 +193,7 @@ def test_the_deployed_policy_takes_only_tlc_edges(mc2, mcedge, settings):
     assert took.get("cascade", 0) > 0, took   # MCEdge: commits that displace a module, found by the policy
 
 
-@pytest.mark.parametrize("name", ["MCPrec", "MCOwnDisplace", "MCRoute"])
+@pytest.mark.parametrize("name", ["MCPrec", "MCOwnDisplace", "MCRoute", "MCLowest"])
 def test_precedence_and_owned_modules_every_state_every_edge(name):
     # MCPrec exercises the precedence clause of IN_PROGRESS (a later move
     # that parks on a committed move's way waits for it), MCOwnDisplace an

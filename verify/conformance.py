@@ -46,7 +46,7 @@ from tether.model.world import Request
 from tether.model.errors import TetherError
 from tether.verify import spec_dir, tlc
 
-CONFIGURATIONS = ("MC2", "MC3", "MCEdge", "MCOwn", "MCLeave", "MCPrec", "MCOwnDisplace", "MCRoute")
+CONFIGURATIONS = ("MC2", "MC3", "MCEdge", "MCOwn", "MCLeave", "MCPrec", "MCOwnDisplace", "MCRoute", "MCLowest")
 PROFILE = Profile.from_pairs([[1.0, 1.0]])   # times are irrelevant on the grid
 
 

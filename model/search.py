@@ -8,7 +8,10 @@
    node's path. A node's path is one around everybody if there is one;
    else the lowest path (retract to the cable edge, across, extend:
    geometry.route), which sweeps a subset of what any path would and so
-   displaces the fewest and leaves them the most room. A child's
+   displaces the fewest and leaves them the most room; once its children
+   are at their new places, the node moves by the fastest path in that
+   world, if there is one (the places chosen after it keep clear of that
+   path too). A child's
    destination clears the swept paths of the whole tree so far (so the
    moves of one cascade may run in any order) and the modules that cannot
    be displaced, and the child can reach it around those: of such places,
@@ -441,10 +444,16 @@ class _Cascade:
                 return sub
             self.chain.append((o, sub))
             self.done[o] = dest
+        # Its children at their new places, the node moves by the planner's
+        # (fastest) path in that world if there is one, kept clear by the
+        # places chosen after it as by the lowest path's; the lowest path
+        # only cleared the way (spec: Visit's chosen).
         world = self.world(mid)
-        if geo.path_free(mid, around.path, world):
-            return around.path
         again = geo.plan(mid, at, goal, world, straight)
         if again.found:
+            if again.path != around.path:
+                self.reserved.append((mid, Sweep(again.path)))
             return again.path
+        if geo.path_free(mid, around.path, world):
+            return around.path
         return Blocked(f"{direct.reason}; displacement did not clear it: {again.reason}", again.blockers)

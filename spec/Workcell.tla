@@ -326,9 +326,14 @@ Visit(k, d, p, straight, s) ==
         order == IF ~several THEN SortedBy(obstructing, [n \in obstructing |-> n])
                  ELSE SortedBy(obstructing, [n \in obstructing |-> ChildKey(n, p, s1r)])
         s2 == IF placeless THEN [s1r EXCEPT !.ok = FALSE] ELSE VisitAll(order, p, s1r)
+        \* Its children at their new places, k moves by the planner's first
+        \* path in that world if there is one (kept clear by the places chosen
+        \* after it, as the lowest path is); the lowest path only cleared the way.
+        again == PlanPath(k, modulePos[k], d, UNION {Shadow(n, s2.at[n]) : n \in Module \ {k}}, straight)
+        chosen == IF s1.old \/ again = << >> THEN path ELSE again
     IN IF path = << >> THEN [s1 EXCEPT !.ok = FALSE]
        ELSE IF ~s2.ok THEN s2
-       ELSE [s2 EXCEPT !.moves = Append(@, <<k, path>>), !.at[k] = d]
+       ELSE [s2 EXCEPT !.moves = Append(@, <<k, chosen>>), !.at[k] = d, !.reserved = @ \cup Swept(k, chosen)]
 
 \* Children, one after the other; the first failure fails the search.
 \* model: the loop over the children in commitment._Cascade.visit

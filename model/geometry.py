@@ -281,7 +281,11 @@ class ContourGeometry:
         pool = near + [cp for cp in self._costed_places(module, at, fixed, clear, span) if cp[1] not in seen]
         pool.sort(key=lambda cp: cp[0])
         best: tuple[int, float, Point] | None = None
+        world = self._view(module, placements)
+        fixed_ids = fixed.keys()
         for cost, place in pool:
+            if best is not None and best[0] <= sum(1 for mid in world.hits([place]) if mid not in fixed_ids):
+                continue   # those standing at the place alone are as many: it cannot do better
             if not reachable(place):
                 continue
             n = disturbed(place)

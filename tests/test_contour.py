@@ -263,9 +263,12 @@ def test_reach_bounds_where_the_minimum_stays_above_a_floor(cs, data):
 @settings(max_examples=200, deadline=None)
 @given(scene(max_obstacles=6), st.data())
 def test_displacement_is_the_nearest_reachable_place(sc, data):
-    """ContourGeometry.displacement against its definition: the first place
-    (nearest first, clear of everybody, then of the fixed modules only) to
-    which plan() finds a path around the fixed modules."""
+    """ContourGeometry.displacement against its definition (issue 15): of
+    the candidate places clear of the fixed modules and of the paths to
+    clear (those beside the whole world's breakpoints and those beside the
+    fixed modules', nearest first), to which plan() finds a path around the
+    fixed modules, the one whose way there (route()) displaces the fewest
+    others, then the nearest."""
     from tether.model.kinematics import Profile
     from tether.model.geometry import ContourGeometry
     ws, p, obstacles = sc
@@ -274,11 +277,13 @@ def test_displacement_is_the_nearest_reachable_place(sc, data):
     fixed = {k: v for k, v in placements.items() if data.draw(st.booleans())}
     clear = [(ob.module.id, ob.placement) for ob in obstacles if isinstance(ob.placement, Sweep)]
     geo = ContourGeometry(ws, mods, Profile.from_pairs([[2000, 400], [1000, 800]]))
-    want = None
-    for world in (placements, fixed):
-        want = next((q for q in geo._places(p.id, p.at, world, clear) if geo.plan(p.id, p.at, q, fixed).found), None)
-        if want is not None:
-            break
+    near = geo._costed_places(p.id, p.at, placements, clear)
+    seen = {q for _, q in near}
+    pool = sorted(near + [cq for cq in geo._costed_places(p.id, p.at, fixed, clear) if cq[1] not in seen],
+                  key=lambda cq: cq[0])
+    ranked = [(len(geo.route(p.id, p.at, q, placements, fixed)[1]), k, q)
+              for k, (_, q) in enumerate(pool) if geo.plan(p.id, p.at, q, fixed).found]
+    want = min(ranked)[2] if ranked else None
     if not geo.plan(p.id, p.at, p.at, fixed).found:
         want = None   # the module itself stands in collision: nowhere to go
     assert geo.displacement(p.id, p.at, placements, clear, fixed) == want

@@ -289,7 +289,9 @@ def test_a_slow_subscriber_is_dropped_not_waited_for():
 
 def test_random_clients_under_load_the_trace_validates(daemon):
     rng = random.Random(5)
-    clients = [Client(daemon.url) for _ in range(4)]
+    # Leases long enough to outlast the wait below on a loaded machine: an
+    # idle session's lease running out is a leave (test_an_expired_lease_is_a_leave).
+    clients = [Client(daemon.url, lease=600) for _ in range(4)]
     ids = []
     for k in range(40):
         c = rng.choice(clients)

@@ -72,12 +72,10 @@ def plan(view: View, start: Point, goal: Point, profile: Profile, *, straight_li
     share it, and map back once the one they do not (a retraction height),
     so no float round trip through the virtual frame shows in the answer."""
     c = view.contour
-    refused = _ends(view, start, goal)
-    if refused is not None:
-        return refused
+    settled = _ends(view, start, goal)
+    if settled is not None:
+        return settled
     s, g = view.centre(start), view.centre(goal)
-    if start == goal:
-        return Plan(PlanStatus.FOUND, (start,), 0.0, shape="straight")
     if c.segment_free(s, g):
         return _found([start, goal], profile, "straight")
     if straight_line:
@@ -108,12 +106,10 @@ def lowest(view: View, start: Point, goal: Point, profile: Profile, *, straight_
     and hits a subset of what any other path hits. Refused, like
     :func:`plan`, when an end is not free, or it is not free in ``view``."""
     c = view.contour
-    refused = _ends(view, start, goal)
-    if refused is not None:
-        return refused
+    settled = _ends(view, start, goal)
+    if settled is not None:
+        return settled
     s, g = view.centre(start), view.centre(goal)
-    if start == goal:
-        return Plan(PlanStatus.FOUND, (start,), 0.0, shape="straight")
     if straight_line or s[0] == g[0]:
         if c.segment_free(s, g):
             return _found([start, goal], profile, "straight")
@@ -131,7 +127,9 @@ def lowest(view: View, start: Point, goal: Point, profile: Profile, *, straight_
 
 
 def _ends(view: View, start: Point, goal: Point) -> Plan | None:
-    """Why no path can start at ``start`` and end at ``goal`` (None: both are free)."""
+    """What the ends alone decide: why no path can start at ``start`` and
+    end at ``goal``, or the path of no length when they are one place
+    (None: both are free and apart)."""
     c = view.contour
     s, g = view.centre(start), view.centre(goal)
     if not view.reachable(g):
@@ -140,6 +138,8 @@ def _ends(view: View, start: Point, goal: Point) -> Plan | None:
         return Plan(PlanStatus.OCCUPIED, blockers=view.hits([goal]), shape="none")
     if not view.reachable(s) or s[1] > c.value_at(_clamp(s[0], c)) + LENGTH:
         return Plan(PlanStatus.START_BLOCKED, blockers=view.hits([start]), shape="none")
+    if start == goal:
+        return Plan(PlanStatus.FOUND, (start,), 0.0, shape="straight")
     return None
 
 

@@ -46,10 +46,10 @@ class Geometry(Protocol):
     def route(self, module: str, start: Point, goal: Point, placements: Placements, fixed: Placements,
               straight_line: bool = False) -> tuple[Plan, tuple[str, ...]]:
         """The displacement search's path for a module that has none around
-        everybody (§3.3.1 step 3): of the candidate paths around the
-        ``fixed`` modules, the one that hits the fewest of the others in
-        ``placements`` (then the fastest, then the first); with the modules
-        it hits. A Plan without a path when none avoids the fixed ones."""
+        everybody (§3.3.1 step 3): the lowest one (retract to the cable edge,
+        across, extend; planner.lowest), which hits a subset of what any path
+        hits, if it avoids the ``fixed`` modules; with the others in
+        ``placements`` it hits. A Plan without a path when it does not."""
 
     def clash(self, module: str, at: Point, other: str, other_at: Point) -> bool:
         """The two modules could not stand at these places at once (their
@@ -217,17 +217,10 @@ class ContourGeometry:
 
     def clashing(self, module: str, at: Point, others: Sequence[tuple[str, Point]]) -> list[int]:
         """:meth:`clash` against many at once: the indices of ``others``
-        (module, place) that clash with the module at ``at``. The same
-        arithmetic as Rect.overlaps, without a call per pair."""
-        r = self._shadow(module, at)
-        x0, y0, x1, y1 = r.x0, r.y0, r.x1, r.y1
-        shadow = self._shadow
-        out = []
-        for k, (o, p) in enumerate(others):
-            s = shadow(o, p)
-            if (min(x1, s.x1) - max(x0, s.x0) > LENGTH and min(y1, s.y1) - max(y0, s.y0) > LENGTH):
-                out.append(k)
-        return out
+        (module, place) that clash with the module at ``at``, without the
+        policy's two calls per pair."""
+        r, shadow = self._shadow(module, at), self._shadow
+        return [k for k, (o, p) in enumerate(others) if r.overlaps(shadow(o, p))]
 
     def _shadow(self, module: str, at: Point) -> Rect:
         key = (module, at)
@@ -281,11 +274,16 @@ class ContourGeometry:
         pool = near + [cp for cp in self._costed_places(module, at, fixed, clear, span) if cp[1] not in seen]
         pool.sort(key=lambda cp: cp[0])
         best: tuple[int, float, Point] | None = None
-        world = self._view(module, placements)
-        fixed_ids = fixed.keys()
+        world, fixed_ids = self._view(module, placements), fixed.keys()
+
+        def standing_there(place: Point) -> int:
+            """How many of the displaceable stand where the place is: a lower
+            bound of disturbed() (the way there ends there)."""
+            return sum(1 for mid in world.hits([place]) if mid not in fixed_ids)
+
         for cost, place in pool:
-            if best is not None and best[0] <= sum(1 for mid in world.hits([place]) if mid not in fixed_ids):
-                continue   # those standing at the place alone are as many: it cannot do better
+            if best is not None and best[0] <= standing_there(place):
+                continue   # it cannot do better than the best so far
             if not reachable(place):
                 continue
             n = disturbed(place)

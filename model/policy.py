@@ -13,9 +13,10 @@ for every other module's queued request whose destination clashes with its
 own. A module so works through what is near before travelling far, and
 visits contested places early, while their rivals still have other work; left
 to the end, contested places are visited one module after another, with
-nothing to overlap the waits. The oldest request may be passed over so at
-most PATIENCE times (ageing: a request passed over that often is served
-next, so every satisfiable request gets its turn). Across modules, a move
+nothing to overlap the waits. The oldest request that could be committed
+may be passed over so at most PATIENCE times (ageing: a request passed over
+that often is served next, so every satisfiable request gets its turn;
+scheduler.aged_first, the spec's AgedFirst). Across modules, a move
 that can start at once goes before one that must wait, since committing a
 waiting move first would put its path in the way of moves that could run
 now. Repeat until nothing is enabled.
@@ -27,7 +28,7 @@ the conformance tests can compare the model's choices with the spec's.
 from __future__ import annotations
 
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from tether.model.search import Blocked, asked_afresh, find_commitment, forget
 from tether.model.errors import InternalError
@@ -35,7 +36,8 @@ from tether.model.events import Event
 from tether.model.kinematics import path_time
 from tether.model.geometry import Geometry
 from tether.model.scheduler import (Commitment, RequestRecord, Execute, Perspective, State, Status, Step, commit_move,
-                                    note_waiting, passed_over, placement, placements, reject_request, start_move)
+                                    aged_first, note_waiting, passed_over, placement, placements, reject_request,
+                                    start_move)
 
 PATIENCE = 10             # how often a module's oldest committable request may be passed over
 WINDOW = 32               # per module and cycle, how many requests that can start now are compared
@@ -51,6 +53,7 @@ class Action:
     move: str | None = None
     commitment: Commitment | None = None
     reason: str | None = None
+    passes: str | None = None       # CommitMove: the older request it passes over (its age grows)
 
 
 def contention(geo: Geometry, entry: RequestRecord, queued: list[RequestRecord]) -> int:
@@ -197,15 +200,22 @@ def judge(state: State, geo: Geometry, rid: str, now: float) -> Action:
     return Action("CommitMove", request=rid, commitment=c)
 
 
-def enabled_actions(state: State, geo: Geometry, now: float) -> list[Action]:
-    """Every scheduler action enabled now, each with its parameters."""
+def enabled_actions(state: State, geo: Geometry, now: float, patience: int | None = None) -> list[Action]:
+    """Every scheduler action enabled now, each with its parameters.
+    ``patience``: with the ageing rule (aged_first); None: the paper's pure
+    availability rule (§3.2; the spec's Ageing FALSE)."""
     out = [judge(state, geo, rid, now) for rid in state.inbox]
     out += [Action("StartMove", move=vid) for vid, mv in state.moves.items()
             if mv.started is None and startable(state, geo, vid, now)]
-    for e in state.queued():
-        c = committable(state, geo, e.id, now)
-        if c is not None:
-            out.append(Action("CommitMove", request=e.id, commitment=c))
+    commits = [(e, c) for e in state.queued() if (c := committable(state, geo, e.id, now)) is not None]
+    oldest: dict[str, RequestRecord] = {}
+    for e, _ in commits:
+        if e.module not in oldest or e.seq < oldest[e.module].seq:
+            oldest[e.module] = e
+    for e, c in commits:
+        o = oldest[e.module]
+        if patience is None or aged_first(e, o, patience):
+            out.append(Action("CommitMove", request=e.id, commitment=c, passes=o.id if o.id != e.id else None))
     return out
 
 
@@ -224,7 +234,9 @@ def apply(state: State, action: Action, now: float, geo: Geometry) -> Step:
     if action.name == "RejectRequest":
         return reject_request(state, action.request, action.reason, now)
     if action.name == "CommitMove":
-        return commit_move(state, action.request, action.commitment, now, geo)
+        step = commit_move(state if action.passes is None else passed_over(state, action.passes), action.request,
+                           action.commitment, now, geo)
+        return step if step.enabled else replace(step, state=state)
     if action.name == "StartMove":
         return start_move(state, action.move, True, now)
     raise InternalError(f"unknown action {action.name}")
@@ -348,7 +360,11 @@ def _committable(state: State, geo: Geometry, now: float, memo: dict | None, win
     the first such module, where the next call begins, and which it looks
     at whole, whatever the budget, so every module gets its turn even while
     the world keeps changing (the order of the modules looked at changes
-    nothing else: the choices are ordered by their requests' age)."""
+    nothing else: the choices are ordered by their requests' age). A
+    module whose oldest committable request may be one still being
+    searched for (``defer``) offers nothing until the answer is back: the
+    ageing rule counts the passes of the oldest committable request, so it
+    must be known before a younger one goes first."""
     out: dict[str, list[Choice]] = {}
     notes: dict[str, tuple[str, tuple[str, ...]]] = {}
     order: list[str] | dict = state.modules
@@ -376,6 +392,8 @@ def _committable(state: State, geo: Geometry, now: float, memo: dict | None, win
                 break
             if isinstance(c, Blocked):
                 notes[rid] = (c.reason, c.blockers)
+                if c.searching and mid not in out:   # it may be the oldest committable: wait for it
+                    break
                 continue
             out.setdefault(mid, []).append((e, c))
             if c.start_now:
@@ -387,11 +405,12 @@ def _committable(state: State, geo: Geometry, now: float, memo: dict | None, win
 def _pick(state: State, options: list[Choice], clashes: Callable[[RequestRecord], int], window: int,
           patience: int, weight: float) -> Choice:
     """A module's choice among its committable requests (oldest first): the
-    oldest once passed over ``patience`` times; else the cheapest that can
-    start now, else the cheapest (the oldest on ties; window 1: the oldest)."""
-    if options[0][0].passed >= patience:
-        return options[0]
-    pool = [p for p in options if p[1].start_now] or options
+    oldest once passed over ``patience`` times (aged_first); else the
+    cheapest that can start now, else the cheapest (the oldest on ties;
+    window 1: the oldest)."""
+    oldest = options[0][0]
+    allowed = [p for p in options if aged_first(p[0], oldest, patience)]
+    pool = [p for p in allowed if p[1].start_now] or allowed
     if window == 1:
         return pool[0]
     return min(pool, key=lambda p: cost(state, p[1], clashes(p[0]), weight))

@@ -97,7 +97,7 @@ class RequestRecord:
     reason: str | None = None         # why rejected, or what it waits for
     blockers: tuple[str, ...] = ()    # modules (or an owner) it waits for
     moves: tuple[str, ...] = ()       # the moves committed for it
-    passed: int = 0                   # times a younger request of its module went first (the policy's ageing)
+    passed: int = 0                   # times passed over as its module's oldest committable request (spec: requestAge)
 
     def has(self, attribute: Attribute) -> bool:
         return attribute in self.attributes
@@ -585,8 +585,18 @@ def cancel_request(state: State, rid: str, process: str, now: float) -> Step:
     return Step(_finish_request(state, e, Status.CANCELLED, f"cancelled by {process}"), (Cancel(now, rid, process),))
 
 
+def aged_first(entry: RequestRecord, oldest: RequestRecord, patience: int) -> bool:
+    """The ageing rule: once ``oldest`` (the oldest queued request for the
+    module that could be committed now) has been passed over ``patience``
+    times, it goes first; before that any committable request may.
+    spec: AgedFirst"""
+    return entry.id == oldest.id or oldest.passed < patience
+
+
 def passed_over(state: State, rid: str) -> State:
-    """Count that a younger request went first (the policy's ageing; not a spec action)."""
+    """A younger request of its module is committed while ``rid`` is the
+    oldest that could have been (the count aged_first reads).
+    spec: CommitMove's requestAge'"""
     e = state.requests[rid]
     return replace(state, requests={**state.requests, rid: replace(e, passed=e.passed + 1)})
 

@@ -97,6 +97,15 @@ Finish(m) ==
     /\ inMotion' = [inMotion EXCEPT ![m] = {}]
     /\ moveFor' = [moveFor EXCEPT ![m] = NoProcess]
 
+\* A moving module leaves cells behind: the region it may still sweep
+\* shrinks, and still holds a place it may stop at.
+Progress(m) ==
+    /\ inMotion[m] # {}
+    /\ inMotion'[m] \subseteq inMotion[m]
+    /\ \E c \in Cell : Shadow(m, c) \subseteq inMotion'[m]
+    /\ \A n \in Module \ {m} : inMotion'[n] = inMotion[n]
+    /\ UNCHANGED <<modulePos, moduleOwner, moveFor>>
+
 \* Process p leaves: nobody owns what it owned.
 Leave(p) ==
     /\ moduleOwner' = [m \in Module |-> IF moduleOwner[m] = p THEN NoProcess ELSE moduleOwner[m]]
@@ -106,6 +115,7 @@ Next ==
     \/ \E p \in Process : Leave(p)
     \/ \E M \in SUBSET Module, p \in Process : Commit(M, p)
     \/ \E m \in Module : Begin(m)
+    \/ \E m \in Module : Progress(m)
     \/ \E m \in Module : Finish(m)
 
 Spec == Init /\ [][Next]_vars

@@ -27,8 +27,10 @@ TraceInit(Tr) ==
     /\ moveStarted = Tr[t][1].moveStarted
     /\ movePrec = Tr[t][1].movePrec
     /\ moveRequest = Tr[t][1].moveRequest
+    /\ moveProgress = Tr[t][1].moveProgress
     /\ ownerQueue = Tr[t][1].ownerQueue
     /\ othersQueue = Tr[t][1].othersQueue
+    /\ queueOrder = Tr[t][1].queueOrder
     /\ requestState = Tr[t][1].requestState
     /\ precIndex = Tr[t][1].precIndex
     /\ notified = Tr[t][1].notified
@@ -46,8 +48,10 @@ TraceNext(Tr) ==
        /\ moveStarted' = Tr[t][i + 1].moveStarted
        /\ movePrec' = Tr[t][i + 1].movePrec
        /\ moveRequest' = Tr[t][i + 1].moveRequest
+       /\ moveProgress' = Tr[t][i + 1].moveProgress
        /\ ownerQueue' = Tr[t][i + 1].ownerQueue
        /\ othersQueue' = Tr[t][i + 1].othersQueue
+       /\ queueOrder' = Tr[t][i + 1].queueOrder
        /\ requestState' = Tr[t][i + 1].requestState
        /\ precIndex' = Tr[t][i + 1].precIndex
        /\ notified' = Tr[t][i + 1].notified

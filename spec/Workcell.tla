@@ -6,8 +6,11 @@
 (* footprint is one cell, its shadow the footprint plus the strip of cells *)
 (* from it to the module's cable edge.  A path is a sequence of via points *)
 (* (at most three rectilinear segments); the cells it sweeps are the       *)
-(* shadows of every cell on it.  A moving module is at its origin until    *)
-(* its motion completes and occupies its whole swept area meanwhile.       *)
+(* shadows of every cell on it.  modulePos is a moving module's origin    *)
+(* until its motion completes; it occupies the rest of its swept area      *)
+(* meanwhile: its whole path, or with Stepping the cells still ahead of it *)
+(* (AdvanceMove takes it one cell further), so that a move in progress     *)
+(* frees what it has left behind, as the model's does in time.             *)
 (*                                                                         *)
 (* The planning operators (Shadow, Swept, PlanPath, DisplacementDestination*)
 (* and the displacement search Visit) are deterministic, so that the grid  *)
@@ -31,10 +34,12 @@ CONSTANTS
     InitOwner,    \* InitOwner[m]: m's owner in the initial state, or NoProcess
     Process,      \* the client processes (strings)
     Request,      \* the potential requests: records [id, process, module, dest, attrs]
-    Ageing,       \* TRUE: the ageing rule (a request passed over most often goes first); FALSE: the paper's pure availability rule
+    Ageing,       \* TRUE: the ageing rule (AgedFirst); FALSE: the paper's pure availability rule
+    Patience,     \* with Ageing: how many commits for its module a request may wait through before it goes first
     Reissue,      \* TRUE: a process may send a request again once it is done or rejected (to exhibit starvation)
     Leaving,             \* TRUE: a process may leave at any time (LeaveProcess)
-    Cancelling           \* TRUE: a process may withdraw a request not yet committed (CancelRequest)
+    Cancelling,          \* TRUE: a process may withdraw a request not yet committed (CancelRequest)
+    Stepping             \* TRUE: a motion advances cell by cell (AdvanceMove); FALSE: it completes in one step
 
 Cell == (0 .. Width - 1) \X (0 .. Height - 1)
 Edge == {"south", "north", "east", "west"}
@@ -57,7 +62,8 @@ ASSUME /\ Width \in Nat \ {0} /\ Height \in Nat \ {0}
                              /\ r.attrs \subseteq Attribute /\ r.dest \in Int \X Int
        /\ \A r, q \in Request : r.id = q.id => r = q
        /\ Ageing \in BOOLEAN /\ Reissue \in BOOLEAN
-       /\ Leaving \in BOOLEAN /\ Cancelling \in BOOLEAN
+       /\ Leaving \in BOOLEAN /\ Cancelling \in BOOLEAN /\ Stepping \in BOOLEAN
+       /\ Patience \in Nat
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -102,6 +108,20 @@ PathCells(path) ==
 
 \* The cells m sweeps along path.  verify: grid.swept
 Swept(m, path) == UNION {Shadow(m, c) : c \in PathCells(path)}
+
+Sign(k) == IF k > 0 THEN 1 ELSE IF k < 0 THEN -1 ELSE 0
+
+\* The cells of the rectilinear segment a -> b, from a to b.
+SegmentSeq(a, b) ==
+    [k \in 1 .. Abs(b[1] - a[1]) + Abs(b[2] - a[2]) + 1 |->
+        <<a[1] + Sign(b[1] - a[1]) * (k - 1), a[2] + Sign(b[2] - a[2]) * (k - 1)>>]
+
+\* The cells a module passes along path, in order (a path of unit steps
+\* sweeping what path sweeps).  verify: grid.cell_seq
+RECURSIVE CellSeq(_)
+CellSeq(path) ==
+    IF Len(path) = 1 THEN path
+    ELSE SegmentSeq(path[1], path[2]) \o Tail(CellSeq(Tail(path)))
 
 \* Candidate paths, in the planner's fixed order (paper §5, docs/design.md §3).
 \* verify: grid.straight_candidates
@@ -212,19 +232,21 @@ VARIABLES
     moveStarted,  \* moveStarted[m]: TRUE while m's planned move is in progress (m is MOVING)
     movePrec,     \* movePrec[m]: precedence of m's planned move (§3.3.2); 0 when none
     moveRequest,  \* moveRequest[m]: id of the request m's planned move serves (its own, or the one it is displaced for); NoRequest
+    moveProgress, \* moveProgress[m]: how many cells of CellSeq(movePath[m]) m has passed (Stepping); 0 unless moving
     ownerQueue,   \* ownerQueue[m]: ids of the owner's queued requests for m (§3.2)
     othersQueue,  \* othersQueue[m]: ids of the other processes' queued requests for m (§3.2)
+    queueOrder,   \* queueOrder[m]: with Ageing, the queued requests for m in the order sent (<< >> without: it matters to ageing only)
     requestState, \* requestState[i]: "new" (not sent), "illegal" / "arrived" (sent, illegal resp. immediate, awaiting the daemon, never queued), "queued", "committed", "done", "rejected", "cancelled" (withdrawn by its process, or because it left)
     precIndex,    \* the global precedence index (§3.3.2): precedence of the last committed request; back to 0 when nothing is planned
     notified,     \* ids of the requests whose process has been notified of completion (§3.1 notify)
-    requestAge,   \* requestAge[i]: requests for the same module committed while i waited (always 0 unless Ageing)
+    requestAge,   \* requestAge[i]: times i was passed over as its module's oldest available request (always 0 unless Ageing)
     ownershipOrder, \* ownershipOrder[m]: the queued and committed acquire and release requests for m, in the order they were sent
     processLeft   \* the processes that have left (their session ended, or they died)
 
 \* Variable groups, so that an action's UNCHANGED names what it leaves alone.
 moduleVars  == <<modulePos, moduleOwner>>                      \* where the modules rest, who owns them
-moveVars    == <<movePath, moveStarted, movePrec, moveRequest>>  \* the planned moves
-queueVars   == <<ownerQueue, othersQueue>>                     \* the modules' queues
+moveVars    == <<movePath, moveStarted, movePrec, moveRequest, moveProgress>>  \* the planned moves
+queueVars   == <<ownerQueue, othersQueue, queueOrder>>         \* the modules' queues
 vars == <<moduleVars, moveVars, queueVars, requestState, precIndex, notified, requestAge, ownershipOrder,
           processLeft>>
 
@@ -236,6 +258,10 @@ Planned(m)   == movePath[m] # << >>
 Moving(m)    == moveStarted[m]
 Committed(m) == Planned(m) /\ ~moveStarted[m]
 Dest(m)      == movePath[m][Len(movePath[m])]
+\* What is left of m's planned move: the whole path until it has passed a
+\* cell of it.  model: kinematics.remaining_path
+RestPath(m)  == IF moveProgress[m] = 0 THEN movePath[m]
+                ELSE SubSeq(CellSeq(movePath[m]), moveProgress[m] + 1, Len(CellSeq(movePath[m])))
 
 \* The queue the daemon services: the owner's while m is owned (§3.2).
 ServicedQueue(m) == IF moduleOwner[m] = NoProcess THEN othersQueue[m] ELSE ownerQueue[m]
@@ -251,13 +277,14 @@ ModuleState(m) ==
 \* STATIC: moving and committed modules at their destinations.
 StaticPos(n) == IF Planned(n) THEN Dest(n) ELSE modulePos[n]
 StaticArea(n) == Shadow(n, StaticPos(n))
-\* COMMITTED: moving and committed modules sweep their whole path.
-CommittedArea(n) == IF Planned(n) THEN Swept(n, movePath[n]) ELSE Shadow(n, modulePos[n])
-\* IN_PROGRESS for a move of precedence prec: moving modules and committed
-\* ones of higher precedence sweep their path; the rest are where they are.
+\* COMMITTED: committed modules sweep their whole path, moving ones the rest of it.
+CommittedArea(n) == IF Planned(n) THEN Swept(n, RestPath(n)) ELSE Shadow(n, modulePos[n])
+\* IN_PROGRESS for a move of precedence prec: moving modules (the rest of
+\* their path) and committed ones of higher precedence sweep their path;
+\* the rest are where they are.
 InProgressArea(n, prec) ==
     IF Moving(n) \/ (Committed(n) /\ movePrec[n] > prec)
-    THEN Swept(n, movePath[n]) ELSE Shadow(n, modulePos[n])
+    THEN Swept(n, RestPath(n)) ELSE Shadow(n, modulePos[n])
 
 \* model: scheduler.placements (perspective STATIC / COMMITTED / IN_PROGRESS)
 StaticBlocked(m)    == UNION {StaticArea(n) : n \in Module \ {m}}
@@ -411,13 +438,18 @@ Available(r) ==
           /\ \/ Step2Path(r) # << >>
              \/ MayDisplace(r) /\ Cascade(r).ok
 
-\* Ageing (option): among the available queued requests for a module, one
-\* passed over most often goes first.
+\* Ageing (option): the oldest queued request for module m that is
+\* available now (the first in queueOrder; NoRequest if none).
+OldestAvailable(m) ==
+    LET k == {j \in DOMAIN queueOrder[m] : Available(ReqOf(queueOrder[m][j]))}
+    IN IF k = {} THEN NoRequest ELSE queueOrder[m][Min(k)]
+
+\* Once the oldest available request has been passed over Patience times,
+\* it goes first (Patience 0: service in order among the available).
+\* model: scheduler.aged_first
 AgedFirst(r) ==
-    \A q \in Request :
-        (/\ q.module = r.module /\ q.id # r.id
-         /\ requestState[q.id] = "queued" /\ Available(q))
-        => requestAge[q.id] <= requestAge[r.id]
+    LET o == OldestAvailable(r.module)
+    IN o # r.id => requestAge[o] < Patience
 
 -----------------------------------------------------------------------------
 (***************************************************************************)
@@ -442,16 +474,30 @@ SubmitRequest(r) ==
          [] moduleOwner[m] = r.process ->
               /\ requestState' = [requestState EXCEPT ![r.id] = "queued"]
               /\ ownerQueue' = [ownerQueue EXCEPT ![m] = @ \cup {r.id}]
+              /\ queueOrder' = [queueOrder EXCEPT ![m] = IF Ageing THEN Append(@, r.id) ELSE @]
               /\ UNCHANGED othersQueue
          [] OTHER ->
               /\ requestState' = [requestState EXCEPT ![r.id] = "queued"]
               /\ othersQueue' = [othersQueue EXCEPT ![m] = @ \cup {r.id}]
+              /\ queueOrder' = [queueOrder EXCEPT ![m] = IF Ageing THEN Append(@, r.id) ELSE @]
               /\ UNCHANGED ownerQueue
     /\ ownershipOrder' = IF Ownership(r) /\ ~Illegal(r) /\ "immediate" \notin r.attrs
                          THEN [ownershipOrder EXCEPT ![r.module] = Append(@, r.id)]
                          ELSE ownershipOrder
     /\ notified' = notified \ {r.id}
-    /\ UNCHANGED <<moduleVars, moveVars, precIndex, requestAge, processLeft>>
+    /\ requestAge' = [requestAge EXCEPT ![r.id] = 0]   \* sent again, it waits afresh
+    /\ UNCHANGED <<moduleVars, moveVars, precIndex, processLeft>>
+
+\* With Stepping, a motion in progress passes the next cell of its path:
+\* what it has left behind is free again (the model's moving module, at a
+\* later instant of its motion).  model: kinematics.remaining_path in time
+AdvanceMove(m) ==
+    /\ Stepping
+    /\ Moving(m)
+    /\ moveProgress[m] < Len(CellSeq(movePath[m])) - 1
+    /\ moveProgress' = [moveProgress EXCEPT ![m] = @ + 1]
+    /\ UNCHANGED <<moduleVars, movePath, moveStarted, movePrec, moveRequest, queueVars, requestState, precIndex,
+                   notified, requestAge, ownershipOrder, processLeft>>
 
 \* A motion finishes (§3.3): module m arrives at its destination.  If the
 \* move was m's own request, that request is done: its process acquires or
@@ -461,6 +507,7 @@ SubmitRequest(r) ==
 \* model: scheduler.complete_move
 CompleteMove(m) ==
     /\ Moving(m)
+    /\ Stepping => moveProgress[m] = Len(CellSeq(movePath[m])) - 1
     /\ LET i == moveRequest[m]
            r == ReqOf(i)
            own == r.module = m
@@ -479,6 +526,7 @@ CompleteMove(m) ==
           /\ othersQueue' = IF released THEN [othersQueue EXCEPT ![m] = @ \cup ownerQueue[m]]
                             ELSE IF acquired THEN [othersQueue EXCEPT ![m] = @ \ mine]
                             ELSE othersQueue
+          /\ UNCHANGED queueOrder
           /\ requestState' = IF own THEN [requestState EXCEPT ![i] = "done"] ELSE requestState
           /\ notified' = IF own /\ "notify" \in r.attrs THEN notified \cup {i} ELSE notified
           /\ ownershipOrder' = IF own THEN [ownershipOrder EXCEPT ![m] = SelectSeq(@, LAMBDA x : x # i)]
@@ -487,6 +535,7 @@ CompleteMove(m) ==
     /\ moveStarted' = [moveStarted EXCEPT ![m] = FALSE]
     /\ movePrec' = [movePrec EXCEPT ![m] = 0]
     /\ moveRequest' = [moveRequest EXCEPT ![m] = NoRequest]
+    /\ moveProgress' = [moveProgress EXCEPT ![m] = 0]
     \* Precedences are compared only among planned moves: with none left the
     \* index may start afresh (this keeps Reissue models finite).
     /\ precIndex' = IF \A n \in Module \ {m} : ~Planned(n) THEN 0 ELSE precIndex
@@ -507,6 +556,7 @@ LeaveProcess(p) ==
           /\ ownerQueue' = [m \in Module |-> IF moduleOwner[m] = p THEN {} ELSE ownerQueue[m] \ gone]
           /\ othersQueue' = [m \in Module |-> (othersQueue[m] \cup (IF moduleOwner[m] = p THEN ownerQueue[m] ELSE {})) \ gone]
           /\ ownershipOrder' = [m \in Module |-> SelectSeq(ownershipOrder[m], LAMBDA i : i \notin gone)]
+          /\ queueOrder' = [m \in Module |-> SelectSeq(queueOrder[m], LAMBDA i : i \notin gone)]
     /\ UNCHANGED <<modulePos, moveVars, precIndex, notified, requestAge>>
 
 \* A process withdraws one of its requests that is not yet committed: it
@@ -522,6 +572,7 @@ CancelRequest(r) ==
     /\ ownerQueue' = [ownerQueue EXCEPT ![r.module] = @ \ {r.id}]
     /\ othersQueue' = [othersQueue EXCEPT ![r.module] = @ \ {r.id}]
     /\ ownershipOrder' = [ownershipOrder EXCEPT ![r.module] = SelectSeq(@, LAMBDA x : x # r.id)]
+    /\ queueOrder' = [queueOrder EXCEPT ![r.module] = SelectSeq(@, LAMBDA x : x # r.id)]
     /\ UNCHANGED <<moduleVars, moveVars, precIndex, notified, requestAge, processLeft>>
 
 -----------------------------------------------------------------------------
@@ -566,14 +617,13 @@ CommitMove(r) ==
           /\ precIndex' = prec
           /\ ownerQueue' = [ownerQueue EXCEPT ![m] = @ \ {r.id}]
           /\ othersQueue' = [othersQueue EXCEPT ![m] = @ \ {r.id}]
+          /\ queueOrder' = [queueOrder EXCEPT ![m] = SelectSeq(@, LAMBDA x : x # r.id)]
+          \* model: scheduler.passed_over (the policy's Action.passes)
           /\ requestAge' =
-               IF Ageing
-               THEN [i \in RequestId |->
-                       IF i = r.id THEN 0
-                       ELSE IF requestState[i] = "queued" /\ ReqOf(i).module = m
-                       THEN requestAge[i] + 1 ELSE requestAge[i]]
+               IF Ageing /\ requestState[r.id] = "queued" /\ OldestAvailable(m) # r.id
+               THEN [requestAge EXCEPT ![OldestAvailable(m)] = @ + 1]
                ELSE requestAge
-    /\ UNCHANGED <<moduleVars, notified, ownershipOrder, processLeft>>
+    /\ UNCHANGED <<moduleVars, moveProgress, notified, ownershipOrder, processLeft>>
 
 \* The daemon starts m's committed move when its path is free in the
 \* IN_PROGRESS perspective of its precedence (§3.3.2).
@@ -585,7 +635,7 @@ StartMove(m) ==
     /\ Committed(m)
     /\ StartCheck(m)
     /\ moveStarted' = [moveStarted EXCEPT ![m] = TRUE]
-    /\ UNCHANGED <<moduleVars, movePath, movePrec, moveRequest, queueVars, requestState, precIndex, notified,
+    /\ UNCHANGED <<moduleVars, movePath, movePrec, moveRequest, moveProgress, queueVars, requestState, precIndex, notified,
                    requestAge, ownershipOrder, processLeft>>
 
 -----------------------------------------------------------------------------
@@ -596,8 +646,10 @@ Init ==
     /\ moveStarted = [m \in Module |-> FALSE]
     /\ movePrec = [m \in Module |-> 0]
     /\ moveRequest = [m \in Module |-> NoRequest]
+    /\ moveProgress = [m \in Module |-> 0]
     /\ ownerQueue = [m \in Module |-> {}]
     /\ othersQueue = [m \in Module |-> {}]
+    /\ queueOrder = [m \in Module |-> << >>]
     /\ requestState = [i \in RequestId |-> "new"]
     /\ precIndex = 0
     /\ notified = {}
@@ -612,6 +664,7 @@ Scheduler ==
 
 Environment ==
     \/ \E r \in Request : SubmitRequest(r)
+    \/ \E m \in Module : AdvanceMove(m)
     \/ \E m \in Module : CompleteMove(m)
     \/ \E p \in Process : LeaveProcess(p)
     \/ \E r \in Request : CancelRequest(r)
@@ -693,8 +746,11 @@ TypeOK ==
     /\ moveStarted \in [Module -> BOOLEAN]
     /\ movePrec \in [Module -> Int]
     /\ moveRequest \in [Module -> RequestId \cup {NoRequest}]
+    /\ moveProgress \in [Module -> Nat]
+    /\ \A m \in Module : moveProgress[m] > 0 => Moving(m) /\ moveProgress[m] < Len(CellSeq(movePath[m]))
     /\ ownerQueue \in [Module -> SUBSET RequestId]
     /\ othersQueue \in [Module -> SUBSET RequestId]
+    /\ queueOrder \in [Module -> Seq(RequestId)]
     /\ requestState \in [RequestId -> {"new", "illegal", "arrived", "queued",
                                        "committed", "done", "rejected", "cancelled"}]
     /\ precIndex \in Int /\ precIndex <= 0
@@ -706,7 +762,7 @@ TypeOK ==
 TypeOKInv == TypeOK
 
 \* The cells m occupies right now.
-Occupied(m) == IF Moving(m) THEN Swept(m, movePath[m]) ELSE Shadow(m, modulePos[m])
+Occupied(m) == IF Moving(m) THEN Swept(m, RestPath(m)) ELSE Shadow(m, modulePos[m])
 
 \* No two shadows overlap, moving modules counted by their swept cells.
 NoOverlapInv ==
@@ -772,7 +828,10 @@ NeverQueuedInv ==
 
 \* Queue discipline: a queued request is in exactly one queue, its module's;
 \* a committed request is being served by its module's planned move; every
-\* planned move serves a committed request and shares its precedence.
+\* planned move serves a committed request and shares its precedence, or
+\* (Stepping) is a displacement still under way when the move it made room
+\* for has ended (the model keeps such a request until it is gone:
+\* scheduler.retire).
 QueueInv ==
     /\ \A i \in RequestId :
          LET m == ReqOf(i).module IN
@@ -781,9 +840,15 @@ QueueInv ==
          /\ requestState[i] = "committed" <=> (Planned(m) /\ moveRequest[m] = i)
     /\ \A m \in Module : \A i \in ownerQueue[m] \cup othersQueue[m] : ReqOf(i).module = m
     /\ \A m \in Module :
-         Planned(m) => /\ requestState[moveRequest[m]] = "committed"
+         Planned(m) => /\ \/ requestState[moveRequest[m]] = "committed"
+                          \/ /\ Moving(m) /\ ReqOf(moveRequest[m]).module # m
+                             /\ requestState[moveRequest[m]] = "done"
                        /\ movePrec[m] < 0 /\ movePrec[m] >= precIndex
                        /\ \A n \in Module : moveRequest[n] = moveRequest[m] => movePrec[n] = movePrec[m]
+    /\ \A m \in Module :   \* with Ageing, queueOrder orders exactly the module's queued requests
+         IF Ageing THEN /\ {queueOrder[m][j] : j \in DOMAIN queueOrder[m]} = ownerQueue[m] \cup othersQueue[m]
+                        /\ Len(queueOrder[m]) = Cardinality(ownerQueue[m] \cup othersQueue[m])
+                   ELSE queueOrder[m] = << >>
 
 \* A non_disturbing request never displaces anybody (§3.1): every planned
 \* move that serves one is its own module's.
@@ -801,12 +866,27 @@ RejectRuleProp ==
             => (requestState[r.id] = "illegal"
                 \/ (requestState[r.id] = "arrived" /\ ~(Eligible(r) /\ Step1Path(r) # << >>)))]_vars
 
-\* With Ageing, a queued request is committed only if no other available
-\* request for its module was passed over more often (AgedFirst), stated
-\* apart from CommitMove's guard as RejectRuleProp is.
+\* With Ageing, a queued request is committed only if the oldest available
+\* request for its module is itself or has been passed over fewer than
+\* Patience times (AgedFirst), stated apart from CommitMove's guard as
+\* RejectRuleProp is.
 AgeingRuleProp ==
     [][\A r \in Request :
          (Ageing /\ requestState[r.id] = "queued" /\ requestState'[r.id] = "committed") => AgedFirst(r)]_vars
+
+\* ... and each such commit of another request counts one pass of the
+\* oldest available one (CommitMove's requestAge'), stated apart from it.
+PassCountProp ==
+    [][\A r \in Request :
+         LET o == OldestAvailable(r.module) IN
+         (/\ Ageing /\ requestState[r.id] = "queued" /\ requestState'[r.id] = "committed"
+          /\ o \notin {r.id, NoRequest})
+         => requestAge'[o] = requestAge[o] + 1]_vars
+
+\* So no request is passed over more than Patience times (AgedFirst gives
+\* the turn to one that has been passed over that often): without AgedFirst
+\* this fails at once, where the liveness check (ServedProp) takes minutes.
+PassBoundInv == Ageing => \A i \in RequestId : requestAge[i] <= Patience
 
 \* Meant to fail: shows that a displacement cascade of three moves (a
 \* module displaced to clear the way for a displaced module) is reachable.
@@ -828,7 +908,7 @@ AW == INSTANCE AbstractWorkcell WITH
         Module <- Module, Process <- Process, NoProcess <- NoProcess,
         Cell <- Cell, Shadow <- Shadow,
         modulePos <- modulePos, moduleOwner <- moduleOwner,
-        inMotion <- [m \in Module |-> IF Moving(m) THEN Swept(m, movePath[m]) ELSE {}],
+        inMotion <- [m \in Module |-> IF Moving(m) THEN Swept(m, RestPath(m)) ELSE {}],
         moveFor <- [m \in Module |-> IF Planned(m) THEN ReqOf(moveRequest[m]).process
                                                   ELSE NoProcess]
 
@@ -836,7 +916,7 @@ AbstractSpecProp == AW!Spec
 
 \* The environment's part, assumed by the liveness properties: a motion
 \* in progress eventually finishes.
-MotionsFinish == \A m \in Module : WF_vars(CompleteMove(m))
+MotionsFinish == \A m \in Module : WF_vars(AdvanceMove(m)) /\ WF_vars(CompleteMove(m))
 
 \* Every committed move completes.
 CompletesProp == MotionsFinish => AW!CompletesProp

@@ -207,3 +207,74 @@ def test_precedence_and_owned_modules_every_state_every_edge(name):
     assert report.matched == report.edges > 0
     for settings in (engine.Settings(), engine.REALTIME):
         C.policy_runs(graph, settings, runs=60, depth=30, seed=3)
+
+
+# --- conformance in time (Stepping) and with ageing (MCFair) ------------------------
+
+@pytest.fixture(scope="module")
+def mcprecstep():
+    return C.explore("MCPrecStep", progress=None)
+
+
+@pytest.fixture(scope="module")
+def mcfair():
+    return C.explore("MCFair", progress=None)
+
+
+def test_states_after_moves_started_every_state_every_edge(mcprecstep):
+    # Every state is looked at NOW seconds in, with each move in progress
+    # started as long before as its module needs to have passed the cells
+    # TLC's moveProgress says; the model's moving modules sweep the rest of
+    # their paths from where kinematics puts them then.
+    report = C.check(mcprecstep, "MCPrecStep")
+    assert report.ok, "\n".join(report.problems)
+    assert report.matched == report.edges > 0
+    advanced = [s for s in mcprecstep.states.values() if any(k > 0 for k in s["moveProgress"])]
+    assert advanced, "no state of MCPrecStep has a motion part-way"
+    for settings in (engine.Settings(), engine.REALTIME):
+        C.policy_runs(mcprecstep, settings, runs=60, depth=30, seed=3)
+
+
+def test_a_remaining_path_from_the_wrong_time_disagrees_with_the_spec(mcprecstep, monkeypatch):
+    # The rest of a move in progress taken at the clock's time, not at the
+    # time since its start: at now = 0 with every start at 0 (conformance as
+    # it was) the two agree; in time they do not.
+    real = scheduler.remaining_path
+    monkeypatch.setattr(scheduler, "remaining_path", lambda profile, path, t: real(profile, path, t + C.NOW / 2))
+    report = C.check(mcprecstep, "MCPrecStep", limit=1)
+    assert not report.ok
+
+
+def test_the_grid_knows_no_place_between_cells():
+    from tether.verify.grid import cell_of
+    assert cell_of((2.0, 1.0000000000004)) == (2, 1)
+    assert cell_of((1.9999999999996, 0.9999999999998)) == (2, 1)   # a rounding error short of it
+    with pytest.raises(ValueError, match="no cell"):
+        cell_of((2.0, 0.5))
+
+
+def test_ageing_every_state_every_edge(mcfair):
+    # requestAge is the model's count of passes of the oldest committable
+    # request (RequestRecord.passed), and the spec's queueOrder its order of
+    # sending; p1's requests are sent again and again (Reissue).
+    report = C.check(mcfair, "MCFair")
+    assert report.ok, "\n".join(report.problems)
+    assert report.matched == report.edges > 0
+    assert any(v > 0 for s in mcfair.states.values() for _, v in s["requestAge"].items), "no pass is ever counted"
+    for settings in (engine.Settings(), engine.REALTIME):
+        _, took = C.policy_runs(mcfair, settings, runs=60, depth=30, seed=3)
+        assert took.get("CommitMove", 0) > 0, took
+
+
+def test_a_model_that_ignores_ageing_disagrees_with_the_spec(mcfair, monkeypatch):
+    monkeypatch.setattr(policy, "aged_first", lambda entry, oldest, patience: True)
+    report = C.check(mcfair, "MCFair", limit=1)
+    assert not report.ok
+    assert "CommitMove" in report.problems[0]
+
+
+def test_a_model_that_counts_no_passes_disagrees_with_the_spec(mcfair, monkeypatch):
+    monkeypatch.setattr(policy, "passed_over", lambda state, rid: state)
+    report = C.check(mcfair, "MCFair", limit=1)
+    assert not report.ok
+    assert "requestAge" in report.problems[0]

@@ -164,3 +164,27 @@ def test_every_module_gets_its_turn_under_the_budget():
             break
         clock.advance(TICK)
     assert done == {m.id for m in sc.modules}
+
+
+def test_a_module_waits_for_its_oldest_requests_search_before_a_younger_goes_first():
+    """Ageing counts the passes of a module's oldest request that could be
+    committed (the spec's OldestAvailable), so while that request's
+    displacement search is out the module commits nothing: a younger one
+    going first then is counted as a pass of the oldest once its answer is
+    in (found by make model-mutants: without the wait the pass went
+    uncounted, and the younger request looked like the oldest)."""
+    doc = {"workspace": {"width": 700, "height": 600, "clearance": 0},
+           "profile": [[2000, 400], [1000, 800]], "requests": [],
+           "modules": [{"id": "m1", "size": [100, 100], "cable": "south", "at": [100, 150]},
+                       {"id": "m2", "size": [100, 100], "cable": "south", "at": [500, 150]}]}
+    engine = Engine(load_scenario(doc), REALTIME)
+    engine.submit(Request("p1", "m1", (500.0, 150.0), (), id="far"), 0.0)    # where m2 stands: m2 must go
+    engine.submit(Request("p1", "m1", (250.0, 150.0), (), id="near"), 0.0)   # free, and m1 could start now
+    out = engine.cycle(0.0)
+    assert not [e for e in out.events if type(e).__name__ == "Commit"], out.events
+    assert engine.asking(), "the far request's displacement search is not out"
+    engine.answer_searches()
+    commits = [e for e in engine.cycle(TICK).events if type(e).__name__ == "Commit"]
+    assert commits, "nothing committed once the answer was in"
+    passed = engine.state.requests["far"].passed
+    assert passed == (1 if commits[-1].request == "near" else 0), (commits, passed)

@@ -30,24 +30,26 @@ import shutil
 import sys
 import tempfile
 from collections.abc import Iterable
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from tether.model.attributes import parse_attributes
 from tether.model.events import Commit, Notify
-from tether.verify.grid import Grid, GridGeometry
+from tether.verify.grid import Grid, GridGeometry, cell_of
 from tether.model.kinematics import Profile
 from tether.model.engine import REALTIME, Settings, control_cycle
 from tether.model.policy import apply, enabled_actions
 from tether.model.search import answer_now
 from tether.model.scheduler import (ModuleRecord, Move, RequestRecord, State, Status, Step, cancel_request,
-                                    complete_move, leave_process, ownership_order, submit_request)
+                                    complete_move, leave_process, ownership_order, retire, submit_request)
 from tether.model.world import Request
 from tether.model.errors import TetherError
 from tether.verify import spec_dir, tlc
 
-CONFIGURATIONS = ("MC2", "MC3", "MCEdge", "MCOwn", "MCLeave", "MCPrec", "MCOwnDisplace", "MCRoute", "MCLowest")
-PROFILE = Profile.from_pairs([[1.0, 1.0]])   # times are irrelevant on the grid
+CONFIGURATIONS = ("MC2", "MC3", "MCEdge", "MCOwn", "MCLeave", "MCPrec", "MCOwnDisplace", "MCRoute", "MCLowest",
+                  "MCFair", "MC2Step", "MCPrecStep", "MCEdgeStep", "MCOwnDisplaceStep")
+PROFILE = Profile.from_pairs([[1.0, 1.0]])   # 1 cell/s, 1 cell/s²: a cell takes between 1 and 2 s
+NOW = 100.0   # the instant every state is looked at: moves in progress started before it
 
 
 class ConformanceError(TetherError):
@@ -196,7 +198,8 @@ def explore(name: str, progress=sys.stderr) -> Graph:
         (work / f"Conf{name}.tla").write_text(
             f"---- MODULE Conf{name} ----\nEXTENDS {name}\n"
             'ASSUME PrintT(<<"tether-constants", [width |-> Width, height |-> Height, cable |-> Cable, '
-            "request |-> Request, process |-> Process, leaving |-> Leaving, cancelling |-> Cancelling]>>)\n====\n")
+            "request |-> Request, process |-> Process, leaving |-> Leaving, cancelling |-> Cancelling, "
+            "ageing |-> Ageing, patience |-> Patience, reissue |-> Reissue, stepping |-> Stepping]>>)\n====\n")
         (work / f"Conf{name}.cfg").write_text("\n".join(keep) + "\nINVARIANT TypeOKInv\n")
         result = tlc.run_tlc(work / f"Conf{name}.tla", work / f"Conf{name}.cfg", workers=1,
                              args=["-deadlock", "-dump", "dot,actionlabels", str(work / "graph"), "-fp", "0"],
@@ -239,6 +242,10 @@ class Setting:
     requests: dict[str, Rec]
     processes: tuple[str, ...] = ()   # those that may leave (Leaving), else none
     cancelling: bool = False          # processes may withdraw requests (Cancelling)
+    patience: int | None = None       # the ageing rule's Patience (Ageing), else None
+    reissue: bool = False             # a finished request may be sent again (Reissue)
+    stepping: bool = False            # motions advance cell by cell (Stepping)
+    now: float = NOW
     geometry: GridGeometry = field(init=False)
 
     def __post_init__(self) -> None:
@@ -251,7 +258,42 @@ class Setting:
         grid = Grid(constants["width"], constants["height"], {str(m): cable[m - 1] for m in modules})
         requests = {r["id"]: r for r in constants["request"]}
         leaving = tuple(sorted(constants["process"])) if constants["leaving"] else ()
-        return Setting(modules, grid, requests, leaving, bool(constants["cancelling"]))
+        return Setting(modules, grid, requests, leaving, bool(constants["cancelling"]),
+                       constants["patience"] if constants["ageing"] else None, bool(constants["reissue"]),
+                       bool(constants["stepping"]))
+
+    def elapsed(self, path: tuple, cells: int) -> float:
+        """How long after its start a motion along path has passed ``cells``
+        cells of it (the spec's moveProgress), by the model's kinematics: at
+        a via point, the sum path_time makes; inside a segment, the instant
+        its profile covers the distance (to the last bit)."""
+        t, done = 0.0, 0
+        for p, q in zip(path, path[1:]):
+            d = float(abs(q[0] - p[0]) + abs(q[1] - p[1]))
+            if cells < done + d:
+                want, lo, hi = cells - done, 0.0, PROFILE.segment_time(d)
+                for _ in range(200):
+                    mid = (lo + hi) / 2
+                    if PROFILE.distance_at(d, mid) < want:
+                        lo = mid
+                    else:
+                        hi = mid
+                return t + hi
+            t += PROFILE.segment_time(d)
+            done += int(d)
+        return t
+
+    def progress(self, state: State, mv: Move) -> int:
+        """The spec's moveProgress of a move in progress: how many cells of
+        its path the model's module has passed at ``now``."""
+        try:
+            at = cell_of(state.position(mv.module, self.now))
+        except ValueError as exc:   # between two cells: the spec has no such state
+            raise ConformanceError(f"module {mv.module} part-way between cells: {exc}") from None
+        cells = self.grid.cell_seq(mv.path)
+        if at not in cells:
+            raise ConformanceError(f"module {mv.module} at {at} is not on its path {mv.path}")
+        return cells.index(at)
 
 
 _STATUS = {"queued": Status.QUEUED, "done": Status.DONE, "rejected": Status.REJECTED,
@@ -267,17 +309,21 @@ def concretize(s: dict, setting: Setting) -> State:
         vid = None
         if path:
             vid = f"spec-{k}"  # never one commit_move hands out (v<n>)
-            moves[vid] = Move(vid, s["moveRequest"][i], mid, path, s["movePrec"][i], 0, 0.0, 0.0,
-                              started=0.0 if s["moveStarted"][i] else None)
+            started = setting.now - setting.elapsed(path, s["moveProgress"][i]) if s["moveStarted"][i] else None
+            moves[vid] = Move(vid, s["moveRequest"][i], mid, path, s["movePrec"][i], 0, 0.0, 0.0, started=started)
         owner = s["moduleOwner"][i]
         records[mid] = ModuleRecord(mid, tuple(s["modulePos"][i]), None if owner == "nobody" else owner, vid,
-                          tuple(sorted(s["ownerQueue"][i])), tuple(sorted(s["othersQueue"][i])))
+                          tuple(s["ownerQueue"][i]), tuple(s["othersQueue"][i]))
     requests, inbox = {}, []
-    # Sequence numbers: the ownership requests first, in the order they were
-    # sent (the spec's ownershipOrder), then the rest; only the former's
-    # order means anything to the scheduler's actions.
-    order = [rid for seq in s["ownershipOrder"] for rid in seq]
-    ranked = order + sorted(rid for rid in setting.requests if rid not in order)
+    # Sequence numbers: in an order that keeps the order of every one of the
+    # spec's orders of sending (ownershipOrder, and queueOrder with Ageing;
+    # all are orders of one sending), the rest after; only those orders mean
+    # anything to the scheduler's actions.
+    ranked = _merged([seq for seq in s["ownershipOrder"]] + [seq for seq in s["queueOrder"]])
+    ranked += sorted(rid for rid in setting.requests if rid not in ranked)
+    rank = {rid: k for k, rid in enumerate(ranked)}
+    records = {mid: replace(u, owner_queue=tuple(sorted(u.owner_queue, key=rank.get)),
+                            others_queue=tuple(sorted(u.others_queue, key=rank.get))) for mid, u in records.items()}
     for seq, rid in enumerate(ranked):
         r = setting.requests[rid]
         st = s["requestState"][rid]
@@ -297,9 +343,26 @@ def concretize(s: dict, setting: Setting) -> State:
         requests[rid] = RequestRecord(rid, seq + 1, r["process"], str(r["module"]), tuple(r["dest"]), attrs,
                               tuple(sorted(r["attrs"])), status,
                               reason="illegal" if st == "illegal" else None,
-                              moves=tuple(v for v, mv in moves.items() if mv.request == rid))
+                              moves=tuple(v for v, mv in moves.items() if mv.request == rid),
+                              passed=s["requestAge"][rid])
     return State(records, requests, moves, PROFILE, precedence=s["precIndex"], next_request=len(ranked) + 1,
                  next_move=len(moves) + 1, inbox=tuple(inbox), left=frozenset(s["processLeft"]))
+
+
+def _merged(orders: list[tuple[str, ...]]) -> list[str]:
+    """One order of the ids that keeps each of ``orders`` (they must agree),
+    ties by id."""
+    before: dict[str, set[str]] = {}
+    for seq in orders:
+        for k, rid in enumerate(seq):
+            before.setdefault(rid, set()).update(seq[:k])
+    out: list[str] = []
+    while len(out) < len(before):
+        ready = sorted(rid for rid, b in before.items() if rid not in out and b <= set(out))
+        if not ready:
+            raise ConformanceError(f"the spec's orders of sending disagree: {orders}")
+        out.append(ready[0])
+    return out
 
 
 def abstract(state: State, setting: Setting, notified: frozenset[str]) -> tuple:
@@ -330,12 +393,17 @@ def abstract(state: State, setting: Setting, notified: frozenset[str]) -> tuple:
         ("moveStarted", tuple(bool(move(m) and move(m).started is not None) for m in mods)),
         ("movePrec", tuple(move(m).precedence if move(m) else 0 for m in mods)),
         ("moveRequest", tuple(move(m).request if move(m) else "none" for m in mods)),
+        ("moveProgress", tuple(setting.progress(state, move(m)) if move(m) and move(m).started is not None else 0
+                               for m in mods)),
         ("ownerQueue", tuple(frozenset(state.modules[m].owner_queue) for m in mods)),
         ("othersQueue", tuple(frozenset(state.modules[m].others_queue) for m in mods)),
+        ("queueOrder", tuple(tuple(e.id for e in sorted(state.queued(), key=lambda e: e.seq) if e.module == m)
+                             if setting.patience is not None else () for m in mods)),
         ("requestState", tuple(req_state)),
         ("precIndex", state.precedence),
         ("notified", frozenset(notified)),
-        ("requestAge", tuple((rid, 0) for rid in sorted(setting.requests))),
+        ("requestAge", tuple((rid, state.requests[rid].passed if setting.patience is not None and rid in state.requests
+                              else 0) for rid in sorted(setting.requests))),
         ("ownershipOrder", tuple(tuple(e.id for e in ownership_order(state, m)) for m in mods)),
         ("processLeft", frozenset(state.left)),
     )
@@ -352,8 +420,10 @@ def canonical(s: dict) -> tuple:
         ("moveStarted", fn(s["moveStarted"])),
         ("movePrec", fn(s["movePrec"])),
         ("moveRequest", fn(s["moveRequest"])),
+        ("moveProgress", fn(s["moveProgress"])),
         ("ownerQueue", fn(s["ownerQueue"])),
         ("othersQueue", fn(s["othersQueue"])),
+        ("queueOrder", tuple(tuple(seq) for seq in s["queueOrder"])),
         ("requestState", tuple(sorted(s["requestState"].items))),
         ("precIndex", s["precIndex"]),
         ("notified", s["notified"]),
@@ -376,31 +446,41 @@ def successors(state: State, setting: Setting,
     """Every step the model allows from state: the scheduler's enabled actions
     with all their parameters, and the environment's; each with its action's
     name and the requests notified once it is taken."""
-    geo = setting.geometry
+    geo, now = setting.geometry, setting.now
     out = []
 
-    def took(name: str, step: Step) -> None:
-        out.append((name, step.state, notified_by(step, notified)))
-    for action in enabled_actions(state, geo, 0.0):
-        step = apply(state, action, 0.0, geo)
+    def took(name: str, step: Step, sent: frozenset[str] = notified) -> None:
+        out.append((name, step.state, notified_by(step, sent)))
+    for action in enabled_actions(state, geo, now, setting.patience):
+        step = apply(state, action, now, geo)
         assert step.enabled, (action, step.why)
         took(action.name, step)
     for rid, r in sorted(setting.requests.items()):
-        if rid not in state.requests:
+        again = state
+        if rid in state.requests and setting.reissue:   # sent again: the finished request leaves first
+            again, _ = retire(state, [rid])
+        if rid not in again.requests:
             req = Request(r["process"], str(r["module"]), tuple(r["dest"]), tuple(sorted(r["attrs"])), id=rid)
-            step = submit_request(state, req, 0.0, geo.inside)
-            if step.enabled:
-                took("SubmitRequest", step)
+            step = submit_request(again, req, now, geo.inside)
+            if step.enabled:   # a request sent (again) has not been notified of this sending's end
+                took("SubmitRequest", step, notified - {rid})
     for vid, mv in state.moves.items():
-        if mv.started is not None:
-            took("CompleteMove", complete_move(state, vid, 0.0))
+        if mv.started is None:
+            continue
+        cells = setting.grid.cell_seq(mv.path)
+        k = setting.progress(state, mv) if setting.stepping else len(cells) - 1
+        if k < len(cells) - 1:   # the motion passes one more cell: as if it had started that much earlier
+            moved = replace(mv, started=now - setting.elapsed(mv.path, k + 1))
+            took("AdvanceMove", Step(replace(state, moves={**state.moves, vid: moved})))
+        else:
+            took("CompleteMove", complete_move(state, vid, now))
     for p in setting.processes:
-        step = leave_process(state, p, 0.0)
+        step = leave_process(state, p, now)
         if step.enabled:
             took("LeaveProcess", step)
     if setting.cancelling:
         for rid, e in sorted(state.requests.items()):
-            step = cancel_request(state, rid, e.process, 0.0)
+            step = cancel_request(state, rid, e.process, now)
             if step.enabled:
                 took("CancelRequest", step)
     return out
@@ -497,7 +577,7 @@ class Walker:
         takes checked to be an edge of TLC's graph; the actions' names (a
         commit of more than one move also as "cascade")."""
         taken: list[tuple[str, Step]] = []
-        control_cycle(self.state, self.setting.geometry, 0.0, settings, memo,
+        control_cycle(self.state, self.setting.geometry, self.setting.now, settings, memo,
                       observe=lambda name, step: taken.append((name, step)))
         names = []
         for name, step in taken:
@@ -526,7 +606,7 @@ def random_runs(graph: Graph, runs: int = 200, depth: int = 40, seed: int = 0) -
     return w
 
 
-ENVIRONMENT = ("SubmitRequest", "CompleteMove", "LeaveProcess", "CancelRequest")
+ENVIRONMENT = ("SubmitRequest", "AdvanceMove", "CompleteMove", "LeaveProcess", "CancelRequest")
 
 
 def policy_runs(graph: Graph, settings: Settings, runs: int = 100, depth: int = 30, seed: int = 0) -> tuple[Walker, dict]:
@@ -538,6 +618,8 @@ def policy_runs(graph: Graph, settings: Settings, runs: int = 100, depth: int = 
     count of the actions the policy took, by name."""
     rng = random.Random(seed)
     w = Walker(graph)
+    if w.setting.patience is not None:   # the spec's Patience: the policy's must be the same
+        settings = replace(settings, patience=w.setting.patience)
     took: dict[str, int] = {}
     for _ in range(runs):
         w.reset()
@@ -557,7 +639,9 @@ def policy_runs(graph: Graph, settings: Settings, runs: int = 100, depth: int = 
 
 
 def main(argv: Iterable[str] | None = None) -> int:
-    names = list(argv or sys.argv[1:]) or list(CONFIGURATIONS)
+    args = list(argv or sys.argv[1:])
+    fail_fast = "--fail-fast" in args   # stop at the first configuration that differs (a mutant's hunt)
+    names = [a for a in args if a != "--fail-fast"] or list(CONFIGURATIONS)
     failed = False
     print(f"{'configuration':<14} {'states':>7} {'edges':>7} {'matched':>8} {'random-run coverage':>20}  result")
     for name in names:
@@ -574,6 +658,8 @@ def main(argv: Iterable[str] | None = None) -> int:
         for p in rep.problems:
             print(p)
         failed |= not rep.ok
+        if failed and fail_fast:
+            break
     return 1 if failed else 0
 
 

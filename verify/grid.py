@@ -17,6 +17,7 @@ from dataclasses import dataclass
 
 from tether.model.cspace import Placement, Stand, Sweep
 from tether.model.planner import Plan, PlanStatus
+from tether.model.tolerance import LENGTH
 
 Cell = tuple[int, int]
 NO_CELL: Cell = (-1, -1)
@@ -79,6 +80,16 @@ class Grid:
         for p, q in zip(path, path[1:]):
             out |= self.segment_cells(p, q)
         return out
+
+    @staticmethod
+    def cell_seq(path: Sequence[Cell]) -> tuple[Cell, ...]:
+        """spec: CellSeq — the cells passed along path, in order"""
+        out = [tuple(path[0])]
+        for p, q in zip(path, path[1:]):
+            dx, dy = (q[0] > p[0]) - (q[0] < p[0]), (q[1] > p[1]) - (q[1] < p[1])
+            n = abs(q[0] - p[0]) + abs(q[1] - p[1])
+            out += [(p[0] + dx * k, p[1] + dy * k) for k in range(1, n + 1)]
+        return tuple(out)
 
     def swept(self, m: str, path: Sequence[Cell]) -> frozenset[Cell]:
         """spec: Swept"""
@@ -175,8 +186,8 @@ class GridGeometry:
 
     def _cells(self, mid: str, pl: Placement) -> frozenset[Cell]:
         if isinstance(pl, Stand):
-            return self.grid.shadow(mid, _cell(pl.at))
-        return self.grid.swept(mid, [_cell(p) for p in pl.path])
+            return self.grid.shadow(mid, cell_of(pl.at))
+        return self.grid.swept(mid, [cell_of(p) for p in pl.path])
 
     def _blocked(self, module: str, placements: Mapping[str, Placement]) -> set[Cell]:
         out: set[Cell] = set()
@@ -191,37 +202,43 @@ class GridGeometry:
         return float(x).is_integer() and float(y).is_integer() and 0 <= x < self.grid.width and 0 <= y < self.grid.height
 
     def plan(self, module: str, start, goal, placements, straight_line: bool = False) -> Plan:
-        path = self.grid.plan_path(module, _cell(start), _cell(goal), self._blocked(module, placements), straight_line)
+        path = self.grid.plan_path(module, cell_of(start), cell_of(goal), self._blocked(module, placements), straight_line)
         if not path:
             return Plan(PlanStatus.OCCUPIED, shape="none")
         return Plan(PlanStatus.FOUND, tuple(path), float(len(path) - 1), shape="grid")
 
     def path_free(self, module: str, path, placements) -> bool:
-        return not (self.grid.swept(module, [_cell(p) for p in path]) & self._blocked(module, placements))
+        return not (self.grid.swept(module, [cell_of(p) for p in path]) & self._blocked(module, placements))
 
     def hits(self, module: str, path, placements) -> tuple[str, ...]:
-        sw = self.grid.swept(module, [_cell(p) for p in path])
+        sw = self.grid.swept(module, [cell_of(p) for p in path])
         return tuple(mid for mid, pl in placements.items() if mid != module and self._cells(mid, pl) & sw)
 
     def route(self, module: str, start, goal, placements, fixed, straight_line: bool = False):
         """spec: Route, and the free modules it hits (Visit's obstructing)"""
-        path = self.grid.route(module, _cell(start), _cell(goal), self._blocked(module, fixed), straight_line)
+        path = self.grid.route(module, cell_of(start), cell_of(goal), self._blocked(module, fixed), straight_line)
         if not path:
             return Plan(PlanStatus.OCCUPIED, shape="none"), ()
         found = Plan(PlanStatus.FOUND, tuple(path), float(len(path) - 1), shape="grid")
         return found, tuple(m for m in self.hits(module, found.path, placements) if m not in fixed)
 
     def clash(self, module: str, at, other: str, other_at) -> bool:
-        return bool(self.grid.shadow(module, _cell(at)) & self.grid.shadow(other, _cell(other_at)))
+        return bool(self.grid.shadow(module, cell_of(at)) & self.grid.shadow(other, cell_of(other_at)))
 
     def displacement(self, module: str, at, placements, clear: Sequence[tuple[str, Sweep]], fixed):
         reserved: set[Cell] = set()
         for mid, sw in clear:
             reserved |= self._cells(mid, sw)
-        where = {mid: _cell(pl.at) for mid, pl in placements.items() if isinstance(pl, Stand)}
-        dest = self.grid.displacement_destination(module, _cell(at), where, set(fixed) & set(where), reserved)
+        where = {mid: cell_of(pl.at) for mid, pl in placements.items() if isinstance(pl, Stand)}
+        dest = self.grid.displacement_destination(module, cell_of(at), where, set(fixed) & set(where), reserved)
         return None if dest == NO_CELL else dest
 
 
-def _cell(p) -> Cell:
-    return (int(p[0]), int(p[1]))
+def cell_of(p) -> Cell:
+    """The cell a point stands on. The grid knows cells only: a point off
+    every cell (a module between two, part-way through a motion) is an
+    error, never rounded into one."""
+    x, y = round(p[0]), round(p[1])
+    if abs(p[0] - x) > LENGTH or abs(p[1] - y) > LENGTH:
+        raise ValueError(f"the grid geometry has no cell at {tuple(p)!r}")
+    return (int(x), int(y))

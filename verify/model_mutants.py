@@ -86,7 +86,7 @@ def _env(pkg: Path) -> dict:
 
 def _command(check: str) -> list[str]:
     if check == "conformance":
-        return [sys.executable, "-m", "tether.verify.conformance"]
+        return [sys.executable, "-m", "tether.verify.conformance", "--fail-fast"]
     return [sys.executable, "-m", "pytest", "-x", "-q", "-p", "no:cacheprovider", check]
 
 

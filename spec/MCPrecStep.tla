@@ -1,0 +1,6 @@
+------------------------------ MODULE MCPrecStep ------------------------------
+(* MCPrec's world, run with Stepping = TRUE (MCPrecStep.cfg): motions advance   *)
+(* cell by cell.  A module of its own so that conformance, which extends *)
+(* a configuration's module by its name, finds it.                       *)
+EXTENDS MCPrec
+=============================================================================

@@ -24,15 +24,21 @@ from tether.verify import spec_dir
 pytestmark = pytest.mark.skipif(shutil.which("java") is None, reason="TLC needs java")
 
 
+def conforms(graph, name: str) -> C.Report:
+    """Every state of TLC's graph, every edge: the model's and TLC's agree."""
+    report = C.check(graph, name)
+    assert report.ok, "\n".join(report.problems)
+    assert report.matched == report.edges > 0
+    return report
+
+
 @pytest.fixture(scope="module")
 def mc2():
     return C.explore("MC2", progress=None)
 
 
 def test_mc2_every_state_every_edge(mc2):
-    report = C.check(mc2, "MC2")
-    assert report.ok, "\n".join(report.problems)
-    assert report.matched == report.edges > 0
+    report = conforms(mc2, "MC2")
     recorded = {m["name"]: m for m in json.load(open(spec_dir() / "models.json"))["models"]}
     assert report.states == recorded["MC2"]["distinct_states"]
 
@@ -43,9 +49,7 @@ def mcedge():
 
 
 def test_mcedge_every_state_every_edge(mcedge):
-    report = C.check(mcedge, "MCEdge")
-    assert report.ok, "\n".join(report.problems)
-    assert report.matched == report.edges > 0
+    conforms(mcedge, "MCEdge")
 
 
 def test_children_in_module_order_disagree_with_the_spec(mcedge, monkeypatch):
@@ -88,9 +92,7 @@ def mcleave():
 
 
 def test_mcleave_every_state_every_edge(mcleave):
-    report = C.check(mcleave, "MCLeave")
-    assert report.ok, "\n".join(report.problems)
-    assert report.matched == report.edges > 0
+    conforms(mcleave, "MCLeave")
     assert any(a == "LeaveProcess" for edges in mcleave.edges.values() for a, _ in edges)
     assert any(a == "CancelRequest" for edges in mcleave.edges.values() for a, _ in edges)
 
@@ -202,9 +204,7 @@ def test_precedence_and_owned_modules_every_state_every_edge(name):
     # rule's mutant of the model is caught here, every state and edge and
     # the deployed policy's runs.
     graph = C.explore(name, progress=None)
-    report = C.check(graph, name)
-    assert report.ok, "\n".join(report.problems)
-    assert report.matched == report.edges > 0
+    conforms(graph, name)
     for settings in (engine.Settings(), engine.REALTIME):
         C.policy_runs(graph, settings, runs=60, depth=30, seed=3)
 
@@ -226,9 +226,7 @@ def test_states_after_moves_started_every_state_every_edge(mcprecstep):
     # started as long before as its module needs to have passed the cells
     # TLC's moveProgress says; the model's moving modules sweep the rest of
     # their paths from where kinematics puts them then.
-    report = C.check(mcprecstep, "MCPrecStep")
-    assert report.ok, "\n".join(report.problems)
-    assert report.matched == report.edges > 0
+    conforms(mcprecstep, "MCPrecStep")
     advanced = [s for s in mcprecstep.states.values() if any(k > 0 for k in s["moveProgress"])]
     assert advanced, "no state of MCPrecStep has a motion part-way"
     for settings in (engine.Settings(), engine.REALTIME):
@@ -257,9 +255,7 @@ def test_ageing_every_state_every_edge(mcfair):
     # requestAge is the model's count of passes of the oldest committable
     # request (RequestRecord.passed), and the spec's queueOrder its order of
     # sending; p1's requests are sent again and again (Reissue).
-    report = C.check(mcfair, "MCFair")
-    assert report.ok, "\n".join(report.problems)
-    assert report.matched == report.edges > 0
+    conforms(mcfair, "MCFair")
     assert any(v > 0 for s in mcfair.states.values() for _, v in s["requestAge"].items), "no pass is ever counted"
     for settings in (engine.Settings(), engine.REALTIME):
         _, took = C.policy_runs(mcfair, settings, runs=60, depth=30, seed=3)

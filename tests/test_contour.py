@@ -149,7 +149,7 @@ def test_retraction_from_a_free_point_is_free(sc, data):
     q = data.draw(placed_point(p, ws))
     assume(v.point_free(q))
     x, y = v.centre(q)
-    lower = data.draw(st.floats(v.ymin, y))
+    lower = data.draw(st.floats(min(v.ymin, y), y))   # a centre at ymin may map back a rounding error under it
     assert v.contour.segment_free((x, y), (x, lower))
     assert v.contour.value_at(x) >= lower
 

@@ -53,10 +53,12 @@ def spec_actions() -> set[str]:
 
 def test_the_table_names_every_action_of_the_spec_and_nothing_else():
     actions = spec_actions()
-    assert actions == {"RejectRequest", "CommitMove", "StartMove", "SubmitRequest", "CompleteMove",
+    assert actions == {"RejectRequest", "CommitMove", "StartMove", "SubmitRequest", "AdvanceMove", "CompleteMove",
                        "LeaveProcess", "CancelRequest"}
     recorded = {k.spec for k in EVENTS.values() if k.spec is not None}
-    assert recorded == actions
+    # A motion passing its cells (the spec's AdvanceMove, with Stepping) is
+    # no event: where a moving module is follows from its Start's time.
+    assert recorded == actions - {"AdvanceMove"}
     assert [name for name, k in EVENTS.items() if k.spec is None] == ["Quiesce", "Halt"]   # a run's last words
 
 

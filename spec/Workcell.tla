@@ -18,8 +18,9 @@
 (* them operator for operator; each says which function mirrors it.     *)
 (*                                                                         *)
 (* Next == Scheduler \/ Environment: the environment submits requests and  *)
-(* finishes motions; the daemon rejects, commits and starts.  Fairness is  *)
-(* on the daemon's actions only; liveness properties assume MotionsFinish. *)
+(* advances and finishes motions; the daemon rejects, commits and starts.  *)
+(* Fairness is on the daemon's actions only; liveness properties assume    *)
+(* MotionsFinish.                                                          *)
 (*                                                                         *)
 (* Bounds live in the MC*.tla / *.cfg wrappers beside this file.           *)
 (***************************************************************************)
@@ -35,7 +36,7 @@ CONSTANTS
     Process,      \* the client processes (strings)
     Request,      \* the potential requests: records [id, process, module, dest, attrs]
     Ageing,       \* TRUE: the ageing rule (AgedFirst); FALSE: the paper's pure availability rule
-    Patience,     \* with Ageing: how many commits for its module a request may wait through before it goes first
+    Patience,     \* with Ageing: how often a module's oldest available request may be passed over before it goes first
     Reissue,      \* TRUE: a process may send a request again once it is done or rejected (to exhibit starvation)
     Leaving,             \* TRUE: a process may leave at any time (LeaveProcess)
     Cancelling,          \* TRUE: a process may withdraw a request not yet committed (CancelRequest)

@@ -209,9 +209,8 @@ def enabled_actions(state: State, geo: Geometry, now: float, patience: int | Non
             if mv.started is None and startable(state, geo, vid, now)]
     commits = [(e, c) for e in state.queued() if (c := committable(state, geo, e.id, now)) is not None]
     oldest: dict[str, RequestRecord] = {}
-    for e, _ in commits:
-        if e.module not in oldest or e.seq < oldest[e.module].seq:
-            oldest[e.module] = e
+    for e, _ in commits:   # queued() is oldest first
+        oldest.setdefault(e.module, e)
     for e, c in commits:
         o = oldest[e.module]
         if patience is None or aged_first(e, o, patience):
@@ -234,9 +233,10 @@ def apply(state: State, action: Action, now: float, geo: Geometry) -> Step:
     if action.name == "RejectRequest":
         return reject_request(state, action.request, action.reason, now)
     if action.name == "CommitMove":
-        step = commit_move(state if action.passes is None else passed_over(state, action.passes), action.request,
-                           action.commitment, now, geo)
-        return step if step.enabled else replace(step, state=state)
+        step = commit_move(state, action.request, action.commitment, now, geo)
+        if step.enabled and action.passes is not None:   # ageing: the older request it went before
+            step = replace(step, state=passed_over(step.state, action.passes))
+        return step
     if action.name == "StartMove":
         return start_move(state, action.move, True, now)
     raise InternalError(f"unknown action {action.name}")
@@ -323,9 +323,8 @@ def advance(state: State, geo: Geometry, now: float, limit: int = 100_000, memo:
         else:
             e, c = picks[choose(picks)]
         oldest = options[e.module][0][0]
-        if oldest.id != e.id:
-            state = passed_over(state, oldest.id)
-        state = take("CommitMove", commit_move(state, e.id, c, now, geo))
+        commit = Action("CommitMove", request=e.id, commitment=c, passes=oldest.id if oldest.id != e.id else None)
+        state = take("CommitMove", apply(state, commit, now, geo))
         committed = True
     return Step(state, tuple(events), tuple(commands))
 

@@ -302,6 +302,14 @@ _STATUS = {"queued": Status.QUEUED, "done": Status.DONE, "rejected": Status.REJE
 
 def concretize(s: dict, setting: Setting) -> State:
     """The model state that TLC state s describes."""
+    # Sequence numbers: in an order that keeps the order of every one of the
+    # spec's orders of sending (ownershipOrder, and queueOrder with Ageing;
+    # all are orders of one sending), the rest after; only those orders mean
+    # anything to the scheduler's actions. The queues hold their requests
+    # in that order.
+    ranked = _merged([seq for seq in s["ownershipOrder"]] + [seq for seq in s["queueOrder"]])
+    ranked += sorted(rid for rid in setting.requests if rid not in ranked)
+    rank = {rid: k for k, rid in enumerate(ranked)}
     records, moves = {}, {}
     for k in setting.modules:
         mid, i = str(k), k - 1
@@ -313,17 +321,9 @@ def concretize(s: dict, setting: Setting) -> State:
             moves[vid] = Move(vid, s["moveRequest"][i], mid, path, s["movePrec"][i], 0, 0.0, 0.0, started=started)
         owner = s["moduleOwner"][i]
         records[mid] = ModuleRecord(mid, tuple(s["modulePos"][i]), None if owner == "nobody" else owner, vid,
-                          tuple(s["ownerQueue"][i]), tuple(s["othersQueue"][i]))
+                          tuple(sorted(s["ownerQueue"][i], key=rank.get)),
+                          tuple(sorted(s["othersQueue"][i], key=rank.get)))
     requests, inbox = {}, []
-    # Sequence numbers: in an order that keeps the order of every one of the
-    # spec's orders of sending (ownershipOrder, and queueOrder with Ageing;
-    # all are orders of one sending), the rest after; only those orders mean
-    # anything to the scheduler's actions.
-    ranked = _merged([seq for seq in s["ownershipOrder"]] + [seq for seq in s["queueOrder"]])
-    ranked += sorted(rid for rid in setting.requests if rid not in ranked)
-    rank = {rid: k for k, rid in enumerate(ranked)}
-    records = {mid: replace(u, owner_queue=tuple(sorted(u.owner_queue, key=rank.get)),
-                            others_queue=tuple(sorted(u.others_queue, key=rank.get))) for mid, u in records.items()}
     for seq, rid in enumerate(ranked):
         r = setting.requests[rid]
         st = s["requestState"][rid]
@@ -371,6 +371,7 @@ def abstract(state: State, setting: Setting, notified: frozenset[str]) -> tuple:
     ``notified`` is what was sent, which no model state records), -> the
     spec's variables (canonical, hashable)."""
     mods = [str(k) for k in setting.modules]
+    queued = state.queued() if setting.patience is not None else []   # oldest first; queueOrder is kept with Ageing only
     def move(mid):
         u = state.modules[mid]
         return state.moves[u.move] if u.move else None
@@ -397,8 +398,7 @@ def abstract(state: State, setting: Setting, notified: frozenset[str]) -> tuple:
                                for m in mods)),
         ("ownerQueue", tuple(frozenset(state.modules[m].owner_queue) for m in mods)),
         ("othersQueue", tuple(frozenset(state.modules[m].others_queue) for m in mods)),
-        ("queueOrder", tuple(tuple(e.id for e in sorted(state.queued(), key=lambda e: e.seq) if e.module == m)
-                             if setting.patience is not None else () for m in mods)),
+        ("queueOrder", tuple(tuple(e.id for e in queued if e.module == m) for m in mods)),
         ("requestState", tuple(req_state)),
         ("precIndex", state.precedence),
         ("notified", frozenset(notified)),
@@ -467,9 +467,8 @@ def successors(state: State, setting: Setting,
     for vid, mv in state.moves.items():
         if mv.started is None:
             continue
-        cells = setting.grid.cell_seq(mv.path)
-        k = setting.progress(state, mv) if setting.stepping else len(cells) - 1
-        if k < len(cells) - 1:   # the motion passes one more cell: as if it had started that much earlier
+        k = setting.progress(state, mv) if setting.stepping else None
+        if k is not None and k < len(setting.grid.cell_seq(mv.path)) - 1:   # one cell further: as if started earlier
             moved = replace(mv, started=now - setting.elapsed(mv.path, k + 1))
             took("AdvanceMove", Step(replace(state, moves={**state.moves, vid: moved})))
         else:
